@@ -1,0 +1,50 @@
+"""The one exception hierarchy of hpf_pin.
+
+Every error the library raises on purpose derives from :class:`HpfPinError`. At the
+CLI each becomes a one-line message and a non-zero exit.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "HpfPinError",
+    "ConfigError",
+    "ModelError",
+    "FrameNotFound",
+    "DimensionError",
+    "DivergenceError",
+]
+
+
+class HpfPinError(Exception):
+    """Base class of every hpf_pin error."""
+
+
+class ConfigError(HpfPinError, ValueError):
+    """A configuration value is missing, unknown, of the wrong shape or out of range."""
+
+
+class ModelError(HpfPinError, ValueError):
+    """A URDF does not parse, or describes a model hpf_pin cannot control."""
+
+
+class FrameNotFound(ModelError):
+    """A frame name is not in the model; the message lists the frames there are."""
+
+    def __init__(self, name: str, available: list[str]):
+        self.name = name
+        self.available = list(available)
+        super().__init__(f'frame "{name}" is not a frame of the model; frames: {self.available}')
+
+
+class DimensionError(HpfPinError, ValueError):
+    """An array has the wrong shape for the model it is used with."""
+
+
+class DivergenceError(HpfPinError, RuntimeError):
+    """The closed loop produced a non-finite or exploding state."""
+
+    def __init__(self, message: str, t: float, step: int):
+        self.t = t  # [s]
+        self.step = step
+        super().__init__(message)
