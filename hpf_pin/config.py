@@ -1,0 +1,248 @@
+"""Validated scenario configs: YAML in, frozen pydantic models out.
+
+Unknown keys and wrong types are errors that name the field. Shapes that depend on the
+robot (one gain per joint, one force trajectory per force dimension) are checked when
+the scenario is built (:mod:`hpf_pin.scenario`), again naming the field.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal, Optional, Union
+
+import yaml
+from pydantic import Field, ValidationError, model_validator
+
+from .controllers import ControllerConfig
+from .errors import ConfigError
+from .observers import ObserverConfig
+from .perturbation import Perturbation
+from .schema import Gain, Num, Strict, Vec
+
+__all__ = [
+    "ScenarioConfig",
+    "load_config",
+    "parse_config",
+    "PRESETS",
+    "preset_path",
+    "TrajectorySpec",
+]
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+
+
+# ------------------------------------------------------------ trajectories
+class ConstantSpec(Strict):
+    type: Literal["constant"] = "constant"
+    value: Num
+
+
+class RampSpec(Strict):
+    type: Literal["ramp"]
+    start: Num
+    end: Num
+    t0: Num = 0.0  # [s]
+    t1: Num = 1.0  # [s]
+
+
+class SineSpec(Strict):
+    """offset + amplitude sin(omega t + phase); give ``omega`` [rad/s] or ``frequency`` [Hz]."""
+
+    type: Literal["sine"]
+    amplitude: Num
+    omega: Optional[Num] = None  # [rad/s]
+    frequency: Optional[Num] = None  # [Hz]
+    phase: Num = 0.0  # [rad]
+    offset: Num = 0.0
+
+    @model_validator(mode="after")
+    def _one_rate(self):
+        if (self.omega is None) == (self.frequency is None):
+            raise ValueError("give exactly one of omega [rad/s] or frequency [Hz]")
+        return self
+
+
+class PiecewiseLinearSpec(Strict):
+    type: Literal["piecewise_linear"]
+    times: Vec  # [s]
+    values: Vec
+
+
+class ExpRiseSpec(Strict):
+    """initial + amplitude (1 - exp(-rate t))."""
+
+    type: Literal["exp_rise"]
+    amplitude: Num
+    rate: Num = Field(1.0, gt=0)  # [1/s]
+    initial: Num = 0.0
+
+
+class TriangleSpec(Strict):
+    """Triangle wave starting at ``low``, peaking at ``high`` at period/2 (Eq. 62)."""
+
+    type: Literal["triangle"]
+    low: Num
+    high: Num
+    period: Num = Field(2.0, gt=0)  # [s]
+
+
+TrajectorySpec = Annotated[
+    Union[ConstantSpec, RampSpec, SineSpec, PiecewiseLinearSpec, ExpRiseSpec, TriangleSpec],
+    Field(discriminator="type"),
+]
+
+
+def _constant_shorthand(v):
+    """A bare number in a trajectory list means a constant."""
+    if isinstance(v, list):
+        return [{"type": "constant", "value": x} if isinstance(x, (int, float, str)) else x for x in v]
+    return v
+
+
+# ------------------------------------------------------------ the scenario
+class RobotConfig(Strict):
+    urdf: str  # path, relative to the config file
+    ee_frame: str
+    gravity: tuple[Num, Num, Num] = (0.0, 0.0, -9.81)  # [m/s^2]
+    task_axes: list[Literal["x", "y", "z"]] = ["x", "y", "z"]
+    q0: Vec  # [rad]
+    v0: Optional[Vec] = None  # [rad/s]; default zero
+
+
+class StiffnessEnvironment(Strict):
+    """F_e = K_e (X - X_e) with a general (possibly singular) K_e [N/m]."""
+
+    type: Literal["stiffness"] = "stiffness"
+    K_e: list[Vec]  # (m, m) [N/m]
+    X_e: Vec  # (m,) [m]
+    force_directions: Optional[list[Vec]] = None  # sign reference of each force coordinate
+    unilateral: bool = True
+
+
+class PlaneEnvironment(Strict):
+    """A surface through ``point`` [m]; ``normal`` is the direction the tool pushes in."""
+
+    type: Literal["plane"]
+    point: Vec  # (m,) [m]
+    normal: Vec  # (m,)
+    stiffness: Num = Field(gt=0)  # [N/m]
+    unilateral: bool = True
+
+
+EnvironmentConfig = Annotated[Union[StiffnessEnvironment, PlaneEnvironment], Field(discriminator="type")]
+
+
+class PlantConfig(Strict):
+    viscous: Gain = 0.0  # viscous friction [N m s/rad] per joint
+    coulomb: Gain = 0.0  # Coulomb friction [N m] per joint
+    disturbance: Optional[list[TrajectorySpec]] = None  # tau_d(t) [N m], one per joint
+    substeps: int = Field(4, ge=1)  # integration steps per control period
+    integrator: Literal["rk4", "semi_implicit"] = "rk4"
+
+    @model_validator(mode="before")
+    @classmethod
+    def _shorthand(cls, d):
+        if isinstance(d, dict) and "disturbance" in d:
+            d = {**d, "disturbance": _constant_shorthand(d["disturbance"])}
+        return d
+
+
+class TaskConfig(Strict):
+    force: list[TrajectorySpec]  # F_d [N], one per force dimension s
+    position: list[TrajectorySpec]  # X_d [m], one per task axis m
+    posture: Optional[list[TrajectorySpec]] = None  # x_d [rad], one per joint; default: hold q0
+
+    @model_validator(mode="before")
+    @classmethod
+    def _shorthand(cls, d):
+        if isinstance(d, dict):
+            d = {k: _constant_shorthand(v) if k in ("force", "position", "posture") else v for k, v in d.items()}
+        return d
+
+
+class SimulationConfig(Strict):
+    duration: Num = Field(10.0, gt=0)  # [s]
+    dt: Num = Field(1e-3, gt=0)  # control period [s]
+    settle_time: Num = Field(2.0, ge=0)  # metrics window starts here [s]
+    controller_kinematics: Literal["actual", "nominal"] = "actual"  # ERRATA 12
+    max_velocity: Num = Field(1e3, gt=0)  # divergence threshold [rad/s]
+
+
+class ScenarioConfig(Strict):
+    """One closed-loop scenario: robot, nominal model, environment, plant, task, methods."""
+
+    name: str = "scenario"
+    description: str = ""
+    robot: RobotConfig
+    nominal: Perturbation = Perturbation()
+    environment: EnvironmentConfig
+    plant: PlantConfig = PlantConfig()
+    task: TaskConfig
+    observer: ObserverConfig
+    controller: ControllerConfig
+    simulation: SimulationConfig = SimulationConfig()
+    base_dir: str = "."  # where relative paths resolve; set by load_config
+
+    def urdf_path(self) -> Path:
+        p = Path(self.robot.urdf)
+        return p if p.is_absolute() else Path(self.base_dir) / p
+
+
+def _format_errors(err: ValidationError, source: str) -> str:
+    parts = []
+    for e in err.errors():
+        loc = ".".join(str(x) for x in e["loc"] if not (isinstance(x, str) and x in _UNION_TAGS))
+        msg = e["msg"]
+        got = e.get("input")
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif not isinstance(got, (dict, list)) or len(repr(got)) < 60:
+            msg = f"{msg} (got {got!r})"
+        parts.append(f"{loc or '<top>'}: {msg}")
+    return f"{source}: " + "; ".join(parts)
+
+
+_UNION_TAGS = {"constant", "ramp", "sine", "piecewise_linear", "exp_rise", "triangle",
+               "stiffness", "plane", "nno", "oracle", "hpftc", "hgo", "fd",
+               "ihpfc", "nnbrhfpc", "nnahpfc", "raibert_craig"}
+
+
+def parse_config(data: dict, base_dir: str | Path = ".", source: str = "config") -> ScenarioConfig:
+    """Validate a config mapping; relative paths resolve against ``base_dir``."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: the top level must be a mapping, got {type(data).__name__}")
+    data = {**data, "base_dir": str(base_dir)}
+    try:
+        return ScenarioConfig.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(_format_errors(err, source)) from None
+
+
+def load_config(path: str | Path, overrides: Optional[dict] = None) -> ScenarioConfig:
+    """Read and validate a YAML config file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {str(exc).splitlines()[0]}") from None
+    if overrides and isinstance(data, dict):
+        for key, value in overrides.items():
+            section, _, field = key.partition(".")
+            data.setdefault(section, {})[field] = value
+    return parse_config(data, path.resolve().parent, source=str(path))
+
+
+PRESETS = {
+    "paper": "paper_two_link.yaml",
+    "paper_smooth": "paper_two_link_smooth.yaml",
+    "tuned": "two_link_tuned.yaml",
+}
+
+
+def preset_path(name: str = "paper") -> Path:
+    """Path of a shipped preset config."""
+    if name not in PRESETS:
+        raise ConfigError(f"preset {name!r} is not one of {sorted(PRESETS)}")
+    return CONFIG_DIR / PRESETS[name]

@@ -1,0 +1,26 @@
+"""Velocity observers, one module each, and their registry."""
+
+from __future__ import annotations
+
+from typing import Annotated, Union
+
+from pydantic import Field
+
+from .base import Observer, ObserverContext
+from .nno import NNOConfig, NNObserver
+from .oracle import OracleConfig, OracleObserver
+
+__all__ = ["Observer", "ObserverContext", "ObserverConfig", "OBSERVERS", "build_observer"]
+
+#: type name -> (config model, class). A new observer is a module plus one entry here.
+OBSERVERS = {
+    "nno": (NNOConfig, NNObserver),
+    "oracle": (OracleConfig, OracleObserver),
+}
+
+ObserverConfig = Annotated[Union[NNOConfig, OracleConfig], Field(discriminator="type")]
+
+
+def build_observer(cfg, ctx: ObserverContext) -> Observer:
+    """The observer named by ``cfg.type``."""
+    return OBSERVERS[cfg.type][1](cfg, ctx)

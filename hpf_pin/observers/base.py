@@ -1,0 +1,40 @@
+"""The observer interface: joint velocity estimates from measured joint positions."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from ..robot import ModelTerms, RobotModel
+
+__all__ = ["Observer", "ObserverContext"]
+
+
+@dataclass(frozen=True)
+class ObserverContext:
+    """What an observer may use: the nominal model, the period, and (oracle only) the plant."""
+
+    nominal: RobotModel
+    dt: float  # [s] control period
+    q0: np.ndarray  # [rad] initial joint positions (measured)
+    true_velocity: Optional[Callable[[], np.ndarray]] = None  # the oracle's privilege
+
+
+class Observer(ABC):
+    """One period: ``observe(q)`` gives the estimate at t_k; ``advance`` propagates to t_k+1."""
+
+    name = "observer"
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Return to the initial estimate."""
+
+    @abstractmethod
+    def observe(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q_hat [rad], v_hat [rad/s]) at the measurement q [rad]."""
+
+    def advance(self, q: np.ndarray, tau: np.ndarray, tau_e: np.ndarray, terms: ModelTerms) -> None:
+        """Propagate over one period with torque tau and contact torque tau_e [N m] held."""

@@ -1,0 +1,102 @@
+"""The paper's RBF-network velocity observer (NNO), Eqs. (14), (27) and (28).
+
+    dx^1/dt = x^2
+    dx^2/dt = -K1 x^2 + K2 x~1 + M0^-1(x1) (tau - tau_e) + W^_o^T xi_o(x1, x^2) + v_o
+    dW^_o/dt = +Gamma_o^-1 xi_o(x1, x^2) x~1^T                     (ERRATA 3)
+    v_o = +[psi_M ||M0^-1 (tau - tau_e)|| / (lambda_min(M0^-1) - psi_M) + rho_o] sgn(x~1)
+                                                                   (ERRATA 1)
+with x~1 = q - x^1. Departures from the printed text: the signs of Eqs. (27) and (28)
+(ERRATA 1, 3), the squared RBF norm (ERRATA 9), ``gamma`` is Gamma^-1 (ERRATA 10), and
+the optional boundary layer sat(x~1/phi) for sgn (ERRATA 16).
+
+Discretisation (ERRATA 15): explicit Euler rings at the paper's gains at 1 kHz, so the
+default is semi-implicit Euler: x^2 is updated first and x^1 uses the new x^2.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from ..rbf import RBFConfig, build_rbf
+from ..robot import ModelTerms
+from ..robust import RobustConfig, switch
+from ..schema import Gain, Num, Strict, Vec, as_vector
+from .base import Observer, ObserverContext
+
+__all__ = ["NNOConfig", "NNObserver"]
+
+
+class NNOConfig(Strict):
+    """Gains of the NNO; defaults are the paper's Sect. 5.1."""
+
+    type: Literal["nno"] = "nno"
+    K1: Gain = 10.0  # [1/s]
+    K2: Gain = 400.0  # [1/s^2]
+    gamma: Num = Field(5.0, ge=0)  # Gamma_o^-1 (the paper's Gamma = 0.2 I)
+    psi_M: Num = Field(1e-8, ge=0)  # bound of ||Delta M|| [kg m^2]
+    rho: Gain = 50.0  # rho_o [rad/s^2]
+    robust: RobustConfig = RobustConfig()
+    rbf: RBFConfig = RBFConfig()
+    integrator: Literal["semi_implicit", "euler"] = "semi_implicit"
+    q_hat0: Vec | None = None  # [rad]; default: the measured q(0)
+    v_hat0: Vec | None = None  # [rad/s]; default: zero
+
+
+class NNObserver(Observer):
+    """State: x^1 [rad], x^2 [rad/s] and the weights W^_o (N x n)."""
+
+    name = "nno"
+
+    def __init__(self, cfg: NNOConfig, ctx: ObserverContext):
+        robot = ctx.nominal
+        n = robot.n
+        self.cfg = cfg
+        self.dt = ctx.dt
+        self.K1 = as_vector(cfg.K1, n, "observer.K1")
+        self.K2 = as_vector(cfg.K2, n, "observer.K2")
+        self.rho = as_vector(cfg.rho, n, "observer.rho")
+        self.gamma = float(cfg.gamma)
+        self.psi_M = float(cfg.psi_M)
+        self.net = build_rbf(cfg.rbf, robot.model.lowerPositionLimit, robot.model.upperPositionLimit,
+                             "observer.rbf")
+        self.x1_0 = as_vector(ctx.q0 if cfg.q_hat0 is None else cfg.q_hat0, n, "observer.q_hat0")
+        self.x2_0 = as_vector(0.0 if cfg.v_hat0 is None else cfg.v_hat0, n, "observer.v_hat0")
+        self._xin = np.zeros(2 * n)
+        self.reset()
+
+    def reset(self) -> None:
+        self.x1 = self.x1_0.copy()
+        self.x2 = self.x2_0.copy()
+        self.W = np.zeros((self.net.N, len(self.x1)))
+        self._q = self.x1.copy()
+
+    def observe(self, q):
+        self._q = q
+        return self.x1, self.x2
+
+    def advance(self, q, tau, tau_e, terms: ModelTerms) -> None:
+        dt = self.dt
+        x1t = q - self.x1  # x~1 [rad]
+        a = np.linalg.solve(terms.M, tau - tau_e)  # M0^-1 (tau - tau_e) [rad/s^2]
+        xin = self._xin
+        n = len(q)
+        xin[:n] = q
+        xin[n:] = self.x2
+        xi = self.net.features(xin)
+        gain = self.rho
+        if self.psi_M > 0.0:
+            lam = 1.0 / np.linalg.eigvalsh(terms.M)[-1]  # lambda_min(M0^-1)
+            gain = gain + self.psi_M * np.linalg.norm(a) / (lam - self.psi_M)
+        v_o = gain * switch(x1t, self.cfg.robust)
+        dx2 = -self.K1 * self.x2 + self.K2 * x1t + a + xi @ self.W + v_o
+        if self.gamma:
+            self.W += (dt * self.gamma) * np.outer(xi, x1t)
+        if self.cfg.integrator == "semi_implicit":
+            self.x2 = self.x2 + dt * dx2
+            self.x1 = self.x1 + dt * self.x2
+        else:
+            self.x1 = self.x1 + dt * self.x2
+            self.x2 = self.x2 + dt * dx2

@@ -1,0 +1,34 @@
+"""The oracle observer: the plant's true velocity, to separate controller from observer error."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..schema import Strict
+from .base import Observer, ObserverContext
+
+__all__ = ["OracleConfig", "OracleObserver"]
+
+
+class OracleConfig(Strict):
+    type: Literal["oracle"] = "oracle"
+
+
+class OracleObserver(Observer):
+    """Returns the measured q and the plant's true v (no estimation)."""
+
+    name = "oracle"
+
+    def __init__(self, cfg: OracleConfig, ctx: ObserverContext):
+        if ctx.true_velocity is None:
+            raise ConfigError("observer.type: 'oracle' needs the plant's true velocity, which is not available")
+        self._v = ctx.true_velocity
+
+    def reset(self) -> None:
+        pass
+
+    def observe(self, q):
+        return q, np.array(self._v())

@@ -1,0 +1,118 @@
+"""The simulated arm: actual dynamics, friction, disturbance and contact, integrated.
+
+    M(q) ddq + C(q, dq) dq + G(q) + F_n(dq) + tau_d(t) = tau - J^T(q) F_e(q)     (1)
+
+The control torque is held over the control period, which the plant integrates in
+``substeps`` steps of RK4 (default) or semi-implicit Euler. Accelerations come from
+Pinocchio's ABA on the actual model. Only q and the measured contact force F_e leave
+the plant; the true velocity is kept for logging and for the oracle observer.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, Optional, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .environment import ContactEnvironment
+from .robot import RobotModel
+from .trajectories import VectorTrajectory
+
+__all__ = ["Plant"]
+
+
+class Plant:
+    """State (q [rad], v [rad/s]) of the actual arm in contact with the environment."""
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        env: ContactEnvironment,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        viscous: Optional[np.ndarray] = None,
+        coulomb: Optional[np.ndarray] = None,
+        disturbance: Optional[VectorTrajectory] = None,
+        substeps: int = 4,
+        integrator: Literal["rk4", "semi_implicit"] = "rk4",
+    ):
+        self.robot = robot
+        self.env = env
+        n = robot.n
+        self.viscous = np.zeros(n) if viscous is None else np.asarray(viscous, float)  # [N m s/rad]
+        self.coulomb = np.zeros(n) if coulomb is None else np.asarray(coulomb, float)  # [N m]
+        self.disturbance = disturbance
+        self.substeps = int(substeps)
+        self.integrator = integrator
+        self.q0 = np.asarray(q0, float).copy()
+        self.v0 = np.asarray(v0, float).copy()
+        self._model = robot.model
+        self._data = robot.model.createData()  # the plant's own data
+        self._fid = robot.ee_frame_id
+        self._rows = robot._rows
+        self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self.reset()
+
+    def reset(self) -> None:
+        self.t = 0.0
+        self.q = self.q0.copy()
+        self.v = self.v0.copy()
+
+    # ------------------------------------------------------------ physics
+    def contact(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(X [m], J, F_e [N]) at q."""
+        model, data = self._model, self._data
+        pin.computeJointJacobians(model, data, q)
+        X = pin.updateFramePlacement(model, data, self._fid).translation[self._rows]
+        J = pin.getFrameJacobian(model, data, self._fid, self._ref)[self._rows]
+        return X, J, self.env.wrench(X)
+
+    def tau_d(self, t: float) -> np.ndarray:
+        """External disturbance tau_d(t) [N m]."""
+        if self.disturbance is None:
+            return 0.0
+        return self.disturbance(t)[0]
+
+    def friction(self, v: np.ndarray) -> np.ndarray:
+        """F_n(v) [N m]: viscous plus Coulomb."""
+        f = self.viscous * v
+        if np.any(self.coulomb):
+            f = f + self.coulomb * np.sign(v)
+        return f
+
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """ddq [rad/s^2] from Eq. (1)."""
+        _, J, F_e = self.contact(q)
+        u = tau - J.T @ F_e - self.friction(v) - self.tau_d(t)
+        return pin.aba(self._model, self._data, q, v, u).copy()
+
+    def step(self, tau: np.ndarray, dt: float) -> None:
+        """Hold tau [N m] for dt [s]."""
+        h = dt / self.substeps
+        q, v, t = self.q, self.v, self.t
+        f = self.acceleration
+        for _ in range(self.substeps):
+            if self.integrator == "rk4":
+                a1 = f(t, q, v, tau)
+                q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+                a2 = f(t + 0.5 * h, q2, v2, tau)
+                q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+                a3 = f(t + 0.5 * h, q3, v3, tau)
+                q4, v4 = q + h * v3, v + h * a3
+                a4 = f(t + h, q4, v4, tau)
+                q = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+                v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            else:
+                v = v + h * f(t, q, v, tau)
+                q = q + h * v
+            t += h
+        self.q, self.v, self.t = q, v, t
+
+    # -------------------------------------------------------- measurements
+    def measure(self) -> tuple[np.ndarray, np.ndarray]:
+        """What leaves the plant: (q [rad], F_e [N])."""
+        return self.q.copy(), self.contact(self.q)[2]
+
+    def true_velocity(self) -> np.ndarray:
+        return self.v.copy()

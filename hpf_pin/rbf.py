@@ -1,0 +1,125 @@
+"""Gaussian RBF networks, Eqs. (8) and (9), with the squared norm (ERRATA item 9).
+
+xi_j(x) = exp(-||S (x - o) - c_j||^2 / delta_j^2), where S and o are an optional input
+scaling and offset. Centre layouts:
+
+- ``diagonal`` (the paper's): c_j = (a_j, ..., a_j), a_j in linspace(lo, hi, N);
+- ``ranges``: per-input ranges, inputs normalised to [-1, 1] and centres on the
+  diagonal of that box, so each input is covered over its own range;
+- ``random``: N centres uniform in the normalised box (seeded);
+- ``grid``: the full tensor grid of ``per_input`` points in the normalised box.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, Optional, Sequence, Union
+
+import numpy as np
+from pydantic import Field
+
+from .errors import ConfigError
+from .schema import Num, Strict
+
+__all__ = ["RBFNetwork", "RBFConfig", "build_rbf"]
+
+
+class RBFNetwork:
+    """Features xi(x) of N Gaussian nodes on a d-dimensional input."""
+
+    def __init__(self, centres: np.ndarray, widths: np.ndarray, scale: Optional[np.ndarray] = None,
+                 offset: Optional[np.ndarray] = None):
+        self.centres = np.atleast_2d(np.asarray(centres, dtype=float))  # (N, d), scaled units
+        self.N, self.d = self.centres.shape
+        w = np.broadcast_to(np.asarray(widths, dtype=float), (self.N,)).copy()
+        if np.any(w <= 0):
+            raise ConfigError(f"rbf.width: must be > 0, got {w.min()}")
+        self.widths = w
+        self._inv_w2 = 1.0 / (w * w)
+        self.scale = None if scale is None else np.asarray(scale, dtype=float).reshape(self.d)
+        self.offset = None if offset is None else np.asarray(offset, dtype=float).reshape(self.d)
+
+    def features(self, x: np.ndarray) -> np.ndarray:
+        """xi(x), shape (N,), each in (0, 1]."""
+        if self.offset is not None:
+            x = x - self.offset
+        if self.scale is not None:
+            x = x * self.scale
+        diff = self.centres - x
+        return np.exp(-np.einsum("ij,ij->i", diff, diff) * self._inv_w2)
+
+    # ------------------------------------------------------------ layouts
+    @classmethod
+    def diagonal(cls, d: int, nodes: int, lo: float, hi: float, width: float) -> "RBFNetwork":
+        """The paper's layout: nodes on the diagonal of [lo, hi]^d."""
+        a = np.linspace(lo, hi, nodes)
+        return cls(np.repeat(a[:, None], d, axis=1), width)
+
+    @classmethod
+    def from_ranges(cls, ranges: Sequence[Sequence[float]], nodes: int, width: float,
+                    layout: str = "ranges", seed: int = 0, per_input: int = 3) -> "RBFNetwork":
+        """Inputs normalised from their ranges to [-1, 1]; ``width`` in normalised units."""
+        r = np.asarray(ranges, dtype=float)
+        if r.ndim != 2 or r.shape[1] != 2 or np.any(r[:, 1] <= r[:, 0]):
+            raise ConfigError(f"rbf.ranges: need one [low, high] with low < high per input, got {r.tolist()}")
+        d = r.shape[0]
+        offset = r.mean(axis=1)
+        scale = 2.0 / (r[:, 1] - r[:, 0])
+        if layout == "ranges":
+            a = np.linspace(-1.0, 1.0, nodes)
+            centres = np.repeat(a[:, None], d, axis=1)
+        elif layout == "random":
+            centres = np.random.default_rng(seed).uniform(-1.0, 1.0, size=(nodes, d))
+        elif layout == "grid":
+            if per_input ** d > 20000:
+                raise ConfigError(f"rbf.per_input: a grid of {per_input}^{d} nodes is too large")
+            axes = np.meshgrid(*[np.linspace(-1.0, 1.0, per_input)] * d, indexing="ij")
+            centres = np.stack([g.ravel() for g in axes], axis=1)
+        else:
+            raise ConfigError(f"rbf.layout: {layout!r} is not one of ['diagonal', 'ranges', 'random', 'grid']")
+        return cls(centres, width, scale=scale, offset=offset)
+
+
+# ------------------------------------------------------------------ config
+
+
+class RBFConfig(Strict):
+    """Layout of a network on the input (q, v) of 2n values.
+
+    ``diagonal`` uses ``range`` for every input (the paper: 20 nodes, [-5, 5], width 0.5).
+    The other layouts normalise q over ``q_ranges`` (``limits`` = the URDF joint limits)
+    and v over ``v_range`` [rad/s], and take ``width`` in normalised units.
+    """
+
+    layout: Literal["diagonal", "ranges", "random", "grid"] = "diagonal"
+    nodes: int = Field(20, ge=1)
+    width: Num = Field(0.5, gt=0)
+    range: tuple[Num, Num] = (-5.0, 5.0)
+    q_ranges: Union[Literal["limits"], list[tuple[Num, Num]]] = "limits"
+    v_range: Union[tuple[Num, Num], list[tuple[Num, Num]]] = (-2.0, 2.0)
+    per_input: int = Field(3, ge=2)
+    seed: int = 0
+
+
+def build_rbf(cfg: RBFConfig, lower: np.ndarray, upper: np.ndarray, field: str) -> RBFNetwork:
+    """The network for inputs (q, v) of an arm with joint limits [lower, upper] [rad]."""
+    n = len(lower)
+    if cfg.layout == "diagonal":
+        lo, hi = cfg.range
+        if not hi > lo:
+            raise ConfigError(f"{field}.range: need low < high, got {list(cfg.range)}")
+        return RBFNetwork.diagonal(2 * n, cfg.nodes, lo, hi, cfg.width)
+    if cfg.q_ranges == "limits":
+        lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise ConfigError(f"{field}.q_ranges: the URDF has unbounded joints; give q_ranges explicitly")
+        q_ranges = np.stack([lo, hi], axis=1)
+    else:
+        q_ranges = np.asarray(cfg.q_ranges, dtype=float)
+        if q_ranges.shape != (n, 2):
+            raise ConfigError(f"{field}.q_ranges: expected {n} [low, high] pairs, got {len(q_ranges)}")
+    v = np.asarray(cfg.v_range, dtype=float)
+    v_ranges = np.tile(v, (n, 1)) if v.shape == (2,) else v
+    if v_ranges.shape != (n, 2):
+        raise ConfigError(f"{field}.v_range: expected one [low, high] or {n} of them")
+    return RBFNetwork.from_ranges(np.vstack([q_ranges, v_ranges]), cfg.nodes, cfg.width,
+                                  layout=cfg.layout, seed=cfg.seed, per_input=cfg.per_input)

@@ -1,0 +1,114 @@
+"""Assemble a runnable closed loop from a validated config.
+
+The plant gets the actual arm (the URDF as given); the observer and the controller get
+the nominal arm (the URDF with ``nominal`` applied). The controller's kinematics X, J
+come from the actual arm by default, as the paper assumes (ERRATA 12).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import ScenarioConfig
+from .controllers import ControllerContext, build_controller
+from .environment import ContactEnvironment
+from .errors import ConfigError
+from .observers import ObserverContext, build_observer
+from .perturbation import perturb_urdf
+from .plant import Plant
+from .robot import RobotModel
+from .schema import as_vector
+from .simulation import References, Simulation
+from .trajectories import (Constant, ExpRise, PiecewiseLinear, Ramp, Sine, Triangle,
+                           VectorTrajectory)
+
+__all__ = ["build_scenario", "build_trajectory", "Models", "build_models"]
+
+
+def build_trajectory(specs, size: int, field: str) -> VectorTrajectory:
+    """A VectorTrajectory of ``size`` components from config specs."""
+    if len(specs) != size:
+        raise ConfigError(f"{field}: expected {size} trajectories, got {len(specs)}")
+    out = []
+    for sp in specs:
+        if sp.type == "constant":
+            out.append(Constant(sp.value))
+        elif sp.type == "ramp":
+            out.append(Ramp(sp.start, sp.end, sp.t0, sp.t1))
+        elif sp.type == "sine":
+            w = sp.omega if sp.omega is not None else 2.0 * np.pi * sp.frequency
+            out.append(Sine(sp.amplitude, w, sp.phase, sp.offset))
+        elif sp.type == "piecewise_linear":
+            out.append(PiecewiseLinear(sp.times, sp.values))
+        elif sp.type == "exp_rise":
+            out.append(ExpRise(sp.amplitude, sp.rate, sp.initial))
+        elif sp.type == "triangle":
+            out.append(Triangle(sp.low, sp.high, sp.period))
+    return VectorTrajectory(out)
+
+
+@dataclass
+class Models:
+    actual: RobotModel  # the plant's arm
+    nominal: RobotModel  # M0, C0, G0 for the observer and the controller
+    kinematics: RobotModel  # X and J for the controller
+
+
+def build_models(cfg: ScenarioConfig) -> Models:
+    rc = cfg.robot
+    path = cfg.urdf_path()
+    if not path.is_file():
+        raise ConfigError(f"robot.urdf: file {str(path)!r} does not exist")
+    xml = path.read_text()
+    kw = dict(ee_frame=rc.ee_frame, gravity=rc.gravity, task_axes=rc.task_axes)
+    actual = RobotModel.from_urdf_string(xml, name=path.stem, **kw)
+    nominal = RobotModel.from_urdf_string(perturb_urdf(xml, cfg.nominal), name=path.stem + "_nominal", **kw)
+    if cfg.simulation.controller_kinematics == "actual":
+        kin = RobotModel.from_urdf_string(xml, name=path.stem, **kw)  # own data
+    else:
+        kin = nominal
+    return Models(actual, nominal, kin)
+
+
+def build_environment(cfg: ScenarioConfig, m: int) -> ContactEnvironment:
+    ec = cfg.environment
+    if ec.type == "plane":
+        for key in ("point", "normal"):
+            if len(getattr(ec, key)) != m:
+                raise ConfigError(f"environment.{key}: expected {m} values (one per task axis), got {len(getattr(ec, key))}")
+        return ContactEnvironment.plane(ec.point, ec.normal, ec.stiffness, ec.unilateral)
+    K_e = np.asarray(ec.K_e, dtype=float)
+    if K_e.shape != (m, m):
+        raise ConfigError(f"environment.K_e: expected a {m} x {m} matrix, got shape {list(K_e.shape)}")
+    return ContactEnvironment(K_e, ec.X_e, ec.unilateral, ec.force_directions)
+
+
+def build_scenario(cfg: ScenarioConfig) -> Simulation:
+    """The Simulation described by ``cfg``, ready to run."""
+    models = build_models(cfg)
+    robot = models.actual
+    n, m = robot.n, robot.m
+    q0 = as_vector(cfg.robot.q0, n, "robot.q0")
+    v0 = as_vector(0.0 if cfg.robot.v0 is None else cfg.robot.v0, n, "robot.v0")
+    env = build_environment(cfg, m)
+    pc = cfg.plant
+    disturbance = None if pc.disturbance is None else build_trajectory(pc.disturbance, n, "plant.disturbance")
+    plant = Plant(robot, env, q0, v0,
+                  viscous=as_vector(pc.viscous, n, "plant.viscous"),
+                  coulomb=as_vector(pc.coulomb, n, "plant.coulomb"),
+                  disturbance=disturbance, substeps=pc.substeps, integrator=pc.integrator)
+    dt = float(cfg.simulation.dt)
+    tc = cfg.task
+    posture = (VectorTrajectory([Constant(x) for x in q0]) if tc.posture is None
+               else build_trajectory(tc.posture, n, "task.posture"))
+    refs = References(force=build_trajectory(tc.force, env.s, "task.force"),
+                      position=build_trajectory(tc.position, m, "task.position"),
+                      posture=posture)
+    observer = build_observer(cfg.observer, ObserverContext(models.nominal, dt, q0, plant.true_velocity))
+    controller = build_controller(cfg.controller, ControllerContext(models.nominal, env, dt))
+    return Simulation(plant=plant, observer=observer, controller=controller, nominal=models.nominal,
+                      kinematics=models.kinematics, env=env, refs=refs, dt=dt,
+                      duration=float(cfg.simulation.duration), settle_time=float(cfg.simulation.settle_time),
+                      max_velocity=float(cfg.simulation.max_velocity), name=cfg.name)

@@ -1,0 +1,183 @@
+"""The closed loop of one control period, logging and divergence detection.
+
+    plant --q, F_e--> observer --q, v^--> controller --tau--> plant (held for dt)
+
+Per period the nominal model is evaluated once at (q, v^), and the controller's
+kinematics (X, J, dJ) once.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .controllers import Controller, Reference
+from .environment import ContactEnvironment
+from .errors import DivergenceError
+from .observers import Observer
+from .plant import Plant
+from .robot import ModelTerms, RobotModel
+from .trajectories import VectorTrajectory
+
+__all__ = ["References", "Simulation", "SimulationResult", "LOG_KEYS"]
+
+#: Arrays of a run's log, with their units.
+LOG_KEYS = {
+    "t": "s", "q": "rad", "v": "rad/s", "q_hat": "rad", "v_hat": "rad/s", "tau": "N m",
+    "tau_e": "N m", "X": "m", "X_d": "m", "F": "N", "F_d": "N", "F_e": "N", "s_hat": "rad/s",
+    "manipulability": "-",
+}
+
+
+@dataclass
+class References:
+    force: VectorTrajectory  # F_d(t), s components [N]
+    position: VectorTrajectory  # X_d(t), m components [m]
+    posture: VectorTrajectory  # x_d(t), n components [rad]
+
+    def __call__(self, t: float) -> Reference:
+        F, dF, ddF = self.force(t)
+        X, dX, ddX = self.position(t)
+        x, dx, ddx = self.posture(t)
+        return Reference(F, dF, ddF, X, dX, ddX, x, dx, ddx)
+
+
+@dataclass
+class SimulationResult:
+    """Named arrays of one run (see LOG_KEYS) and how it ended."""
+
+    name: str
+    arrays: dict[str, np.ndarray]
+    K_minus: np.ndarray  # position-subspace projector of the environment
+    settle_time: float  # [s]
+    dt: float  # [s]
+    steps: int
+    wall_time_s: float
+    diverged: Optional[str] = None  # the divergence message, if the run stopped early
+    timing: dict = field(default_factory=dict)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.arrays[key]
+
+    def save_npz(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, K_minus=self.K_minus, **self.arrays)
+        return path
+
+    def save_csv(self, path: str | Path) -> Path:
+        """One row per period; vector arrays become columns name_0, name_1, ..."""
+        cols, names = [], []
+        for k, a in self.arrays.items():
+            a2 = a.reshape(len(a), -1)
+            cols.append(a2)
+            names += [k] if a.ndim == 1 else [f"{k}_{i}" for i in range(a2.shape[1])]
+        path = Path(path)
+        np.savetxt(path, np.hstack(cols), delimiter=",", header=",".join(names), comments="")
+        return path
+
+
+class Simulation:
+    """Runs plant, observer and controller for ``duration`` seconds at period ``dt``."""
+
+    def __init__(self, plant: Plant, observer: Observer, controller: Controller, nominal: RobotModel,
+                 kinematics: RobotModel, env: ContactEnvironment, refs: References, dt: float,
+                 duration: float, settle_time: float = 2.0, max_velocity: float = 1e3, name: str = "run"):
+        self.plant, self.observer, self.controller = plant, observer, controller
+        self.nominal, self.kinematics, self.env, self.refs = nominal, kinematics, env, refs
+        self.dt, self.duration, self.settle_time = dt, duration, settle_time
+        self.max_velocity = max_velocity
+        self.name = name
+
+    def reset(self) -> None:
+        self.plant.reset()
+        self.observer.reset()
+        self.controller.reset()
+
+    def run(self, duration: Optional[float] = None, progress: bool = False, timing: bool = False) -> SimulationResult:
+        """Run from the initial state. A divergence ends the run early; the log up to it is kept."""
+        self.reset()
+        duration = self.duration if duration is None else duration
+        N = int(round(duration / self.dt))
+        n, m, s = self.plant.robot.n, self.env.m, self.env.s
+        shapes = {"t": (), "q": (n,), "v": (n,), "q_hat": (n,), "v_hat": (n,), "tau": (n,), "tau_e": (n,),
+                  "X": (m,), "X_d": (m,), "F": (s,), "F_d": (s,), "F_e": (m,), "s_hat": (n,),
+                  "manipulability": ()}
+        log = {k: np.full((N,) + sh, np.nan) for k, sh in shapes.items()}
+        plant, obs, ctrl, env, refs = self.plant, self.observer, self.controller, self.env, self.refs
+        nominal, kin = self.nominal, self.kinematics
+        dt, vmax = self.dt, self.max_velocity
+        clock = time.perf_counter
+        t_plant = t_obs = t_ctrl = 0.0
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=N, desc=self.name, unit="step", mininterval=0.5, leave=False)
+        diverged = None
+        k = 0
+        start = clock()
+        try:
+            for k in range(N):
+                t = k * dt
+                c0 = clock()
+                q, F_e = plant.measure()
+                c1 = clock()
+                q_hat, v_hat = obs.observe(q)
+                M, C, G = nominal.dynamics(q, v_hat)
+                X, J, dJ = kin.kinematics(q, v_hat)
+                terms = ModelTerms(M, C, G, X, J, dJ)
+                F = env.force(F_e)
+                tau_e = J.T @ F_e
+                ref = refs(t)
+                c2 = clock()
+                tau = ctrl.step(t, q, v_hat, F, tau_e, terms, ref)
+                c3 = clock()
+                log["t"][k] = t
+                log["q"][k] = q
+                log["v"][k] = plant.v
+                log["q_hat"][k] = q_hat
+                log["v_hat"][k] = v_hat
+                log["tau"][k] = tau
+                log["tau_e"][k] = tau_e
+                log["X"][k] = X
+                log["X_d"][k] = ref.X_d
+                log["F"][k] = F
+                log["F_d"][k] = ref.F_d
+                log["F_e"][k] = F_e
+                log["s_hat"][k] = getattr(ctrl, "s_hat", np.nan)
+                log["manipulability"][k] = np.sqrt(max(np.linalg.det(J @ J.T), 0.0))
+                if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(v_hat))):
+                    raise DivergenceError(f"non-finite torque or velocity estimate at t = {t:.3f} s", t, k)
+                c4 = clock()
+                obs.advance(q, tau, tau_e, terms)
+                c5 = clock()
+                plant.step(tau, dt)
+                c6 = clock()
+                if not np.all(np.isfinite(plant.v)) or np.max(np.abs(plant.v)) > vmax:
+                    raise DivergenceError(
+                        f"the arm's velocity exceeded {vmax:g} rad/s (or became non-finite) at t = {t + dt:.3f} s",
+                        t + dt, k + 1)
+                if timing:
+                    t_plant += (c1 - c0) + (c6 - c5)
+                    t_obs += (c2 - c1) + (c5 - c4)
+                    t_ctrl += c3 - c2
+                if bar is not None and k % 200 == 0:
+                    bar.update(200 if k else 1)
+            k = N
+        except DivergenceError as exc:
+            diverged = str(exc)
+            k = min(exc.step, N)  # rows before the failure are complete
+        finally:
+            if bar is not None:
+                bar.close()
+        wall = clock() - start
+        arrays = {key: a[:k] for key, a in log.items()}
+        tm = {}
+        if timing and k:
+            tm = {"plant_us": 1e6 * t_plant / k, "observer_us": 1e6 * t_obs / k, "controller_us": 1e6 * t_ctrl / k}
+        return SimulationResult(self.name, arrays, env.K_minus, self.settle_time, dt, k, wall, diverged, tm)

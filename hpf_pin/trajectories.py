@@ -1,0 +1,142 @@
+"""Desired trajectories with analytic first and second derivatives.
+
+Each scalar trajectory returns (p, dp/dt, d2p/dt2) at time t [s]. A
+:class:`VectorTrajectory` stacks one per component.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = [
+    "Trajectory",
+    "Constant",
+    "Ramp",
+    "Sine",
+    "PiecewiseLinear",
+    "ExpRise",
+    "Triangle",
+    "VectorTrajectory",
+]
+
+
+class Trajectory:
+    """A scalar function of time with analytic derivatives."""
+
+    def __call__(self, t: float) -> tuple[float, float, float]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class Constant(Trajectory):
+    def __init__(self, value: float):
+        self.value = float(value)
+
+    def __call__(self, t):
+        return self.value, 0.0, 0.0
+
+
+class Ramp(Trajectory):
+    """From ``start`` at ``t0`` to ``end`` at ``t1``, held before and after."""
+
+    def __init__(self, start: float, end: float, t0: float = 0.0, t1: float = 1.0):
+        if not t1 > t0:
+            raise ConfigError(f"ramp: t1 ({t1}) must be greater than t0 ({t0})")
+        self.start, self.end, self.t0, self.t1 = float(start), float(end), float(t0), float(t1)
+        self.rate = (self.end - self.start) / (self.t1 - self.t0)
+
+    def __call__(self, t):
+        if t <= self.t0:
+            return self.start, 0.0, 0.0
+        if t >= self.t1:
+            return self.end, 0.0, 0.0
+        return self.start + self.rate * (t - self.t0), self.rate, 0.0
+
+
+class Sine(Trajectory):
+    """offset + amplitude sin(omega t + phase); omega in [rad/s]."""
+
+    def __init__(self, amplitude: float, omega: float, phase: float = 0.0, offset: float = 0.0):
+        self.a, self.w, self.phi, self.c = float(amplitude), float(omega), float(phase), float(offset)
+
+    def __call__(self, t):
+        arg = self.w * t + self.phi
+        s, c = math.sin(arg), math.cos(arg)
+        return self.c + self.a * s, self.a * self.w * c, -self.a * self.w * self.w * s
+
+
+class PiecewiseLinear(Trajectory):
+    """Linear between (times[i], values[i]); held outside; zero acceleration off the kinks."""
+
+    def __init__(self, times: Sequence[float], values: Sequence[float]):
+        self.t = np.asarray(times, dtype=float)
+        self.v = np.asarray(values, dtype=float)
+        if self.t.ndim != 1 or self.t.shape != self.v.shape or self.t.size < 2:
+            raise ConfigError("piecewise_linear: times and values must be equal-length lists of 2 or more")
+        if np.any(np.diff(self.t) <= 0):
+            raise ConfigError(f"piecewise_linear: times must increase strictly, got {self.t.tolist()}")
+        self.slopes = np.diff(self.v) / np.diff(self.t)
+
+    def __call__(self, t):
+        if t <= self.t[0]:
+            return float(self.v[0]), 0.0, 0.0
+        if t >= self.t[-1]:
+            return float(self.v[-1]), 0.0, 0.0
+        i = int(np.searchsorted(self.t, t, side="right")) - 1
+        k = float(self.slopes[i])
+        return float(self.v[i]) + k * (t - float(self.t[i])), k, 0.0
+
+
+class ExpRise(Trajectory):
+    """initial + amplitude (1 - exp(-rate t)); the paper's X_yd = 1.5 (1 - e^-t)."""
+
+    def __init__(self, amplitude: float, rate: float = 1.0, initial: float = 0.0):
+        self.a, self.r, self.c = float(amplitude), float(rate), float(initial)
+
+    def __call__(self, t):
+        e = math.exp(-self.r * t)
+        return self.c + self.a * (1.0 - e), self.a * self.r * e, -self.a * self.r * self.r * e
+
+
+class Triangle(Trajectory):
+    """Triangle wave from ``low`` (t = 0) up to ``high`` at period/2 and back; Eq. (62).
+
+    Eq. (62) is low = 20 N, high = 24 N, period = 2 s: dF_d/dt = +-4 N/s and zero second
+    derivative except at the kinks (ERRATA item 11).
+    """
+
+    def __init__(self, low: float, high: float, period: float):
+        if not period > 0:
+            raise ConfigError(f"triangle: period must be > 0 [s], got {period}")
+        self.low, self.high, self.T = float(low), float(high), float(period)
+        self.rate = 2.0 * (self.high - self.low) / self.T
+
+    def __call__(self, t):
+        tau = t % self.T
+        half = 0.5 * self.T
+        if tau < half:
+            return self.low + self.rate * tau, self.rate, 0.0
+        return self.high - self.rate * (tau - half), -self.rate, 0.0
+
+
+class VectorTrajectory:
+    """Stacks scalar trajectories into vectors (p, dp, ddp)."""
+
+    def __init__(self, components: Sequence[Trajectory]):
+        self.components = list(components)
+        self.dim = len(self.components)
+        self._out = np.zeros((3, self.dim))
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        out = np.empty((3, self.dim))
+        for i, c in enumerate(self.components):
+            out[:, i] = c(t)
+        return out[0], out[1], out[2]
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Positions at the times t, shape (len(t), dim)."""
+        return np.array([[c(float(ti))[0] for c in self.components] for ti in np.ravel(t)])
