@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -59,6 +59,7 @@ class SimulationResult:
     wall_time_s: float
     diverged: Optional[str] = None  # the divergence message, if the run stopped early
     timing: dict = field(default_factory=dict)
+    interrupted: bool = False  # stopped by Ctrl-C
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.arrays[key]
@@ -98,8 +99,14 @@ class Simulation:
         self.observer.reset()
         self.controller.reset()
 
-    def run(self, duration: Optional[float] = None, progress: bool = False, timing: bool = False) -> SimulationResult:
-        """Run from the initial state. A divergence ends the run early; the log up to it is kept."""
+    def run(self, duration: Optional[float] = None, progress: bool = False, timing: bool = False,
+            on_step: Optional[Callable[[int, dict], None]] = None) -> SimulationResult:
+        """Run from the initial state. A divergence ends the run early; the log up to it is kept.
+
+        ``on_step(k, log)``, if given, is called after period k is logged (``log`` holds the
+        preallocated arrays of LOG_KEYS; row k is the newest). It must be cheap: the
+        viewer uses it, throttled to its own frame rate.
+        """
         self.reset()
         duration = self.duration if duration is None else duration
         N = int(round(duration / self.dt))
@@ -119,6 +126,7 @@ class Simulation:
 
             bar = tqdm(total=N, desc=self.name, unit="step", mininterval=0.5, leave=False)
         diverged = None
+        interrupted = False
         k = 0
         start = clock()
         try:
@@ -166,12 +174,16 @@ class Simulation:
                     t_plant += (c1 - c0) + (c6 - c5)
                     t_obs += (c2 - c1) + (c5 - c4)
                     t_ctrl += c3 - c2
+                if on_step is not None:
+                    on_step(k, log)
                 if bar is not None and k % 200 == 0:
                     bar.update(200 if k else 1)
             k = N
         except DivergenceError as exc:
             diverged = str(exc)
             k = min(exc.step, N)  # rows before the failure are complete
+        except KeyboardInterrupt:
+            interrupted = True  # rows before step k are complete
         finally:
             if bar is not None:
                 bar.close()
@@ -180,4 +192,5 @@ class Simulation:
         tm = {}
         if timing and k:
             tm = {"plant_us": 1e6 * t_plant / k, "observer_us": 1e6 * t_obs / k, "controller_us": 1e6 * t_ctrl / k}
-        return SimulationResult(self.name, arrays, env.K_minus, self.settle_time, dt, k, wall, diverged, tm)
+        return SimulationResult(self.name, arrays, env.K_minus, self.settle_time, dt, k, wall, diverged, tm,
+                                interrupted)
