@@ -17,14 +17,19 @@ from .errors import HpfPinError
 __all__ = ["main"]
 
 
-def _print_metrics(metrics: dict, stream=sys.stdout) -> None:
+def _fmt(x) -> str:
+    return f"{x:>12.5g}" if isinstance(x, (int, float)) else f"{'-':>12}"
+
+
+def _print_metrics(metrics: dict, stream=None) -> None:
     from .metrics import METRIC_UNITS
 
+    stream = sys.stdout if stream is None else stream
     rows = [(k, METRIC_UNITS[k], metrics[k], metrics[k + "_full"]) for k in METRIC_UNITS]
     w = max(len(r[0]) for r in rows)
     print(f"{'metric':<{w}}  {'unit':<6} {'t >= settle':>12} {'full run':>12}", file=stream)
     for name, unit, a, b in rows:
-        print(f"{name:<{w}}  {unit:<6} {a:>12.5g} {b:>12.5g}", file=stream)
+        print(f"{name:<{w}}  {unit:<6} {_fmt(a)} {_fmt(b)}", file=stream)
     print(f"steps {metrics['steps']}, wall time {metrics['wall_time_s']:.2f} s", file=stream)
 
 

@@ -25,12 +25,13 @@ def _norms(a: np.ndarray) -> np.ndarray:
     return np.linalg.norm(a.reshape(len(a), -1), axis=1)
 
 
-def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
+def _rms(x: np.ndarray):
+    """RMS, or None for an empty window (JSON null)."""
+    return float(np.sqrt(np.mean(x * x))) if x.size else None
 
 
-def _max(x: np.ndarray) -> float:
-    return float(np.max(x)) if x.size else float("nan")
+def _max(x: np.ndarray):
+    return float(np.max(x)) if x.size else None
 
 
 def error_signals(arrays: dict, K_minus: np.ndarray) -> dict[str, np.ndarray]:

@@ -1,0 +1,65 @@
+"""CLI smoke tests: files written, one-line errors, divergence keeps the log."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import yaml
+
+from hpf_pin.cli import main
+from hpf_pin.metrics import METRIC_UNITS
+from hpf_pin.simulation import LOG_KEYS
+
+from .conftest import CONFIGS
+
+REQUIRED_LOG = ["t", "q", "v", "q_hat", "v_hat", "tau", "X", "X_d", "F", "F_d"]
+
+
+def test_run_writes_metrics_log_and_figure(tmp_path, capsys):
+    out = tmp_path / "run"
+    rc = main(["run", "--out", str(out), "--duration", "0.5", "--no-progress"])
+    assert rc == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in METRIC_UNITS:
+        assert metrics[key] is None  # the window t >= 2 s is empty in a 0.5 s run
+        assert np.isfinite(metrics[key + "_full"])
+    assert metrics["steps"] == 500 and metrics["wall_time_s"] > 0
+    log = np.load(out / "log.npz")
+    assert set(REQUIRED_LOG) <= set(log.files) and set(LOG_KEYS) <= set(log.files)
+    assert log["t"].shape == (500,) and log["q"].shape == (500, 2) and log["F"].shape == (500, 1)
+    assert (out / "figure.png").stat().st_size > 10_000
+    assert "rms_force_error" in capsys.readouterr().out
+
+
+def test_bad_config_is_one_line_and_exit_2(tmp_path, capsys):
+    d = yaml.safe_load((CONFIGS / "paper_two_link.yaml").read_text())
+    d["controller"]["K_dd"] = 1
+    d["robot"]["urdf"] = str(CONFIGS.parent / "robots" / "two_link.urdf")
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(d))
+    rc = main(["run", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "o"), "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    assert len(err) == 1 and "controller.K_dd: unknown key" in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_missing_config_file(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope.yaml")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_divergence_stops_with_message_and_keeps_the_log(tmp_path, capsys):
+    d = yaml.safe_load((CONFIGS / "paper_two_link.yaml").read_text())
+    d["robot"]["urdf"] = str(CONFIGS.parent / "robots" / "two_link.urdf")
+    d["controller"]["K_d"] = -2000.0  # destabilising
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(d))
+    out = tmp_path / "o"
+    rc = main(["run", str(tmp_path / "c.yaml"), "--out", str(out), "--duration", "3", "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 1
+    assert "diverged" in err[-1]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["diverged"] and 0 < metrics["steps"] < 3000
+    log = np.load(out / "log.npz")
+    assert len(log["t"]) == metrics["steps"] and np.all(np.isfinite(log["q"]))
