@@ -31,7 +31,7 @@ plant:
   disturbance:                         # tau_d = [-3 cos 5t, 3 sin 5t] [N m]
     - {type: sine, amplitude: -3.0, omega: 5.0, phase: pi/2}
     - {type: sine, amplitude: 3.0, omega: 5.0}
-  substeps: 4
+  substeps: 2                          # RK4 steps per 1 ms period (1 to 16 agree, see README)
   integrator: rk4
 
 task:

@@ -136,7 +136,7 @@ class PlantConfig(Strict):
     viscous: Gain = 0.0  # viscous friction [N m s/rad] per joint
     coulomb: Gain = 0.0  # Coulomb friction [N m] per joint
     disturbance: Optional[list[TrajectorySpec]] = None  # tau_d(t) [N m], one per joint
-    substeps: int = Field(4, ge=1)  # integration steps per control period
+    substeps: int = Field(2, ge=1)  # integration steps per control period
     integrator: Literal["rk4", "semi_implicit"] = "rk4"
 
     @model_validator(mode="before")

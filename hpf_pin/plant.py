@@ -34,7 +34,7 @@ class Plant:
         viscous: Optional[np.ndarray] = None,
         coulomb: Optional[np.ndarray] = None,
         disturbance: Optional[VectorTrajectory] = None,
-        substeps: int = 4,
+        substeps: int = 2,
         integrator: Literal["rk4", "semi_implicit"] = "rk4",
     ):
         self.robot = robot

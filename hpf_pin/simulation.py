@@ -119,7 +119,7 @@ class Simulation:
         nominal, kin = self.nominal, self.kinematics
         dt, vmax = self.dt, self.max_velocity
         clock = time.perf_counter
-        t_plant = t_obs = t_ctrl = 0.0
+        t_plant = t_obs = t_ctrl = t_model = 0.0
         bar = None
         if progress:
             from tqdm import tqdm
@@ -136,6 +136,7 @@ class Simulation:
                 q, F_e = plant.measure()
                 c1 = clock()
                 q_hat, v_hat = obs.observe(q)
+                c1b = clock()
                 M, C, G = nominal.dynamics(q, v_hat)
                 X, J, dJ = kin.kinematics(q, v_hat)
                 terms = ModelTerms(M, C, G, X, J, dJ)
@@ -172,7 +173,8 @@ class Simulation:
                         t + dt, k + 1)
                 if timing:
                     t_plant += (c1 - c0) + (c6 - c5)
-                    t_obs += (c2 - c1) + (c5 - c4)
+                    t_obs += (c1b - c1) + (c5 - c4)
+                    t_model += c2 - c1b
                     t_ctrl += c3 - c2
                 if on_step is not None:
                     on_step(k, log)
@@ -191,6 +193,8 @@ class Simulation:
         arrays = {key: a[:k] for key, a in log.items()}
         tm = {}
         if timing and k:
-            tm = {"plant_us": 1e6 * t_plant / k, "observer_us": 1e6 * t_obs / k, "controller_us": 1e6 * t_ctrl / k}
+            tm = {"plant_us": 1e6 * t_plant / k, "model_us": 1e6 * t_model / k,
+                  "observer_us": 1e6 * t_obs / k, "controller_us": 1e6 * t_ctrl / k,
+                  "step_us": 1e6 * wall / k}
         return SimulationResult(self.name, arrays, env.K_minus, self.settle_time, dt, k, wall, diverged, tm,
                                 interrupted)

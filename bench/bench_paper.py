@@ -1,0 +1,86 @@
+"""Benchmark: a 10 s paper run, per-step cost split into plant, model, observer, controller.
+
+Beside it, a bare loop of the same Pinocchio calls (the plant's RK4 evaluations and the
+nominal/kinematic model terms of one period), timed in the same process, gives the
+overhead ratio. Prints a table; also the accuracy of each two-link preset.
+
+    .venv/bin/python bench/bench_paper.py [--config CONFIG ...] [--repeat N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from hpf_pin.config import load_config
+from hpf_pin.metrics import compute_metrics
+from hpf_pin.scenario import build_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+PRESETS = ["paper_two_link.yaml", "paper_two_link_smooth.yaml", "two_link_tuned.yaml"]
+
+
+def bare_loop(sim, steps: int) -> float:
+    """Seconds per period for the Pinocchio calls alone: 4 x substeps plant evaluations
+    (joint Jacobians, frame placement, frame Jacobian, ABA) plus one period of model terms
+    (CRBA, Coriolis matrix, gravity, Jacobian time variation, frame Jacobians)."""
+    plant = sim.plant
+    pm, pd, fid = plant._model, plant.robot.model.createData(), plant._fid
+    nom = sim.nominal
+    nm, nd, nfid = nom.model, nom.model.createData(), nom.ee_frame_id
+    km, kd, kfid = sim.kinematics.model, sim.kinematics.model.createData(), sim.kinematics.ee_frame_id
+    LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    q, v, u = plant.q0.copy(), np.zeros(plant.robot.n), np.zeros(plant.robot.n)
+    evals = 4 * plant.substeps if plant.integrator == "rk4" else plant.substeps
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for _ in range(evals):
+            pin.computeJointJacobians(pm, pd, q)
+            pin.updateFramePlacement(pm, pd, fid)
+            pin.getFrameJacobian(pm, pd, fid, LWA)
+            pin.aba(pm, pd, q, v, u)
+        pin.crba(nm, nd, q)
+        pin.computeCoriolisMatrix(nm, nd, q, v)
+        pin.computeGeneralizedGravity(nm, nd, q)
+        pin.computeJointJacobiansTimeVariation(km, kd, q, v)
+        pin.updateFramePlacement(km, kd, kfid)
+        pin.getFrameJacobian(km, kd, kfid, LWA)
+        pin.getFrameJacobianTimeVariation(km, kd, kfid, LWA)
+    return (time.perf_counter() - t0) / steps
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", nargs="*", default=PRESETS, help="configs under configs/ or paths")
+    ap.add_argument("--repeat", type=int, default=1)
+    args = ap.parse_args()
+    rows = []
+    for name in args.config:
+        path = Path(name) if Path(name).is_file() else ROOT / "configs" / name
+        cfg = load_config(path)
+        sim = build_scenario(cfg)
+        best = None
+        for _ in range(args.repeat):
+            r = sim.run(timing=True)
+            if best is None or r.wall_time_s < best.wall_time_s:
+                best = r
+        bare = bare_loop(sim, min(best.steps, 3000))
+        m = compute_metrics(best)
+        rows.append((cfg.name, best, bare, m))
+    print(f"{'config':<22} {'steps':>6} {'wall s':>7} {'step us':>8} {'plant':>7} {'model':>7} "
+          f"{'observer':>8} {'control':>8} {'bare us':>8} {'ratio':>6} {'F rms N':>8} {'X rms mm':>9}")
+    for name, r, bare, m in rows:
+        tm = r.timing
+        print(f"{name:<22} {r.steps:>6} {r.wall_time_s:>7.2f} {tm['step_us']:>8.1f} {tm['plant_us']:>7.1f} "
+              f"{tm['model_us']:>7.1f} {tm['observer_us']:>8.1f} {tm['controller_us']:>8.1f} {1e6 * bare:>8.1f} "
+              f"{tm['step_us'] / (1e6 * bare):>6.2f} {m['rms_force_error']:>8.4f} {1e3 * m['rms_position_error']:>9.4f}")
+    print("per-step times in microseconds; 'model' is the nominal/kinematic terms, contact split and "
+          "references of one period; 'ratio' = step / bare loop of the same Pinocchio calls.")
+
+
+if __name__ == "__main__":
+    main()
