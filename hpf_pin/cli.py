@@ -30,7 +30,12 @@ def _print_metrics(metrics: dict, stream=None) -> None:
     print(f"{'metric':<{w}}  {'unit':<6} {'t >= settle':>12} {'full run':>12}", file=stream)
     for name, unit, a, b in rows:
         print(f"{name:<{w}}  {unit:<6} {_fmt(a)} {_fmt(b)}", file=stream)
-    print(f"steps {metrics['steps']}, wall time {metrics['wall_time_s']:.2f} s", file=stream)
+    extra = ""
+    if metrics.get("contact_time") is not None:
+        extra += f", contact at {metrics['contact_time']:.3f} s"
+    if metrics.get("max_torque_ratio") is not None:
+        extra += f", max |tau|/limit {metrics['max_torque_ratio']:.2f}"
+    print(f"steps {metrics['steps']}, wall time {metrics['wall_time_s']:.2f} s{extra}", file=stream)
 
 
 def save_run(result, cfg, out: Path, figure: bool = True) -> dict:
@@ -70,6 +75,8 @@ def _cmd_run(args) -> int:
     result = sim.run(progress=not args.no_progress)
     metrics = save_run(result, cfg, out, figure=not args.no_figure)
     _print_metrics(metrics)
+    for msg in metrics.get("warnings", []):
+        print(f"hpf-pin: warning: {msg}", file=sys.stderr)
     print(f"wrote {out}/metrics.json, {out}/log.npz" + ("" if args.no_figure else f", {out}/figure.png"))
     if result.diverged:
         print(f"hpf-pin: error: the run diverged: {result.diverged}; the log up to then is in {out}", file=sys.stderr)

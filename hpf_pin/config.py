@@ -101,12 +101,24 @@ def _constant_shorthand(v):
 
 # ------------------------------------------------------------ the scenario
 class RobotConfig(Strict):
-    urdf: str  # path, relative to the config file
-    ee_frame: str
+    """The arm: a URDF by ``urdf`` path or an example-robot-data ``name``, and its task."""
+
+    urdf: Optional[str] = None  # path, relative to the config file
+    name: Optional[str] = None  # example-robot-data robot, e.g. ur5, panda, z1
+    ee_frame: str  # the tool frame
+    joints: Optional[list[str]] = None  # actuated joints; default: every non-fixed joint
+    locked: dict[str, Num] = Field(default_factory=dict)  # values of the other joints [rad or m]
     gravity: tuple[Num, Num, Num] = (0.0, 0.0, -9.81)  # [m/s^2]
-    task_axes: list[Literal["x", "y", "z"]] = ["x", "y", "z"]
+    task: Literal["position", "pose"] = "position"
+    task_axes: list[Literal["x", "y", "z"]] = ["x", "y", "z"]  # position task rows
     q0: Vec  # [rad]
     v0: Optional[Vec] = None  # [rad/s]; default zero
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.urdf is None) == (self.name is None):
+            raise ValueError("give exactly one of urdf (a path) or name (an example-robot-data robot)")
+        return self
 
 
 class StiffnessEnvironment(Strict):
@@ -126,6 +138,7 @@ class PlaneEnvironment(Strict):
     point: Vec  # (m,) [m]
     normal: Vec  # (m,)
     stiffness: Num = Field(gt=0)  # [N/m]
+    damping: Num = Field(0.0, ge=0)  # [N s/m] along the normal
     unilateral: bool = True
 
 
@@ -166,6 +179,9 @@ class SimulationConfig(Strict):
     settle_time: Num = Field(2.0, ge=0)  # metrics window starts here [s]
     controller_kinematics: Literal["actual", "nominal"] = "actual"  # ERRATA 12
     max_velocity: Num = Field(1e3, gt=0)  # divergence threshold [rad/s]
+    settle_from: Literal["start", "contact"] = "start"  # the metrics window opens settle_time after this
+    clip_torque: bool = False  # clip tau to the URDF effort limits (always reported)
+    singularity_threshold: Num = Field(1e-3, ge=0)  # warn once when sqrt(det(J J^T)) falls below
 
 
 class ScenarioConfig(Strict):
@@ -184,6 +200,11 @@ class ScenarioConfig(Strict):
     base_dir: str = "."  # where relative paths resolve; set by load_config
 
     def urdf_path(self) -> Path:
+        """The actual arm's URDF file."""
+        if self.robot.name is not None:
+            from .descriptions import find_robot
+
+            return find_robot(self.robot.name)
         p = Path(self.robot.urdf)
         return p if p.is_absolute() else Path(self.base_dir) / p
 

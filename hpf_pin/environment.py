@@ -29,6 +29,7 @@ class ContactEnvironment:
         unilateral: bool = True,
         force_directions: Optional[np.ndarray] = None,
         rank_tol: float = 1e-9,
+        D_e: Optional[np.ndarray] = None,
     ):
         K_e = np.atleast_2d(np.asarray(K_e, dtype=float))
         m = K_e.shape[0]
@@ -60,28 +61,55 @@ class ContactEnvironment:
         self.K = U_s.T @ K_e  # (s, m) [N/m], full rank
         self.K_plus = np.linalg.pinv(self.K)  # (m, s) [m/N]
         self.K_minus = np.eye(m) - self.K_plus @ self.K  # (m, m) position subspace projector
+        self.D_e = None if D_e is None else np.asarray(D_e, dtype=float)  # (m, m) damping [N s/m]
+        if self.D_e is not None and self.D_e.shape != (m, m):
+            raise ConfigError(f"environment.damping: expected an {m} x {m} matrix, got shape {self.D_e.shape}")
 
     @classmethod
-    def plane(cls, point, normal, stiffness: float, unilateral: bool = True) -> "ContactEnvironment":
-        """A surface through ``point`` [m]; ``normal`` is the direction the tool pushes in."""
+    def plane(cls, point, normal, stiffness: float, unilateral: bool = True, damping: float = 0.0,
+              m: Optional[int] = None) -> "ContactEnvironment":
+        """A surface through ``point`` [m]; ``normal`` is the direction the tool pushes in.
+
+        ``stiffness`` [N/m] and ``damping`` [N s/m] act along the normal. With ``m`` larger
+        than the point's length (a pose task), the plane lives in the position rows.
+        """
         n = np.asarray(normal, dtype=float).reshape(-1)
         norm = np.linalg.norm(n)
         if norm == 0.0:
             raise ConfigError("environment.normal: must be a non-zero vector")
         if not stiffness > 0:
             raise ConfigError(f"environment.stiffness: must be > 0 [N/m], got {stiffness}")
+        if damping < 0:
+            raise ConfigError(f"environment.damping: must be >= 0 [N s/m], got {damping}")
         n = n / norm
-        return cls(stiffness * np.outer(n, n), point, unilateral, force_directions=n[None, :])
+        p = np.asarray(point, dtype=float).reshape(-1)
+        if m is not None and m > n.size:
+            n = np.concatenate([n, np.zeros(m - n.size)])
+            p = np.concatenate([p, np.zeros(m - p.size)])
+        nn = np.outer(n, n)
+        return cls(stiffness * nn, p, unilateral, force_directions=n[None, :],
+                   D_e=damping * nn if damping else None)
 
-    def wrench(self, X: np.ndarray) -> np.ndarray:
-        """Contact force F_e [N] (m,) that the tool applies to the surface at X [m]."""
+    def wrench(self, X: np.ndarray, dX: Optional[np.ndarray] = None) -> np.ndarray:
+        """Contact force F_e [N] (m,) that the tool applies to the surface at X [m], dX [m/s].
+
+        Unilateral: a force coordinate acts only while its spring is compressed, and it
+        never pulls (the damping cannot make it negative).
+        """
         raw = self.K_e @ (X - self.X_e)
+        if self.D_e is None or dX is None:
+            if not self.unilateral:
+                return raw
+            F = self.U_s.T @ raw
+            if np.all(F >= 0.0):
+                return raw
+            return self.U_s @ np.maximum(F, 0.0)
+        damp = self.D_e @ dX
         if not self.unilateral:
-            return raw
-        F = self.U_s.T @ raw
-        if np.all(F >= 0.0):
-            return raw
-        return self.U_s @ np.maximum(F, 0.0)
+            return raw + damp
+        F_k = self.U_s.T @ raw
+        F = np.where(F_k > 0.0, np.maximum(F_k + self.U_s.T @ damp, 0.0), 0.0)
+        return self.U_s @ F
 
     def force(self, F_e: np.ndarray) -> np.ndarray:
         """Controlled force coordinates F = U_s^T F_e [N] (s,)."""

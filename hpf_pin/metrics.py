@@ -44,12 +44,22 @@ def error_signals(arrays: dict, K_minus: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
+def contact_time(arrays: dict):
+    """First time [s] a controlled force coordinate is positive, or None."""
+    hit = np.flatnonzero(np.any(arrays["F"] > 0.0, axis=1))
+    return float(arrays["t"][hit[0]]) if hit.size else None
+
+
 def compute_metrics(result) -> dict:
     """The metrics.json mapping of a SimulationResult."""
     e = error_signals(result.arrays, result.K_minus)
     t = result.arrays["t"]
+    t_contact = contact_time(result.arrays)
+    start = result.settle_time
+    if getattr(result, "settle_from", "start") == "contact":
+        start = np.inf if t_contact is None else t_contact + result.settle_time
     out: dict = {}
-    for suffix, mask in (("", t >= result.settle_time - 1e-12), ("_full", np.ones_like(t, dtype=bool))):
+    for suffix, mask in (("", t >= start - 1e-12), ("_full", np.ones_like(t, dtype=bool))):
         out["rms_force_error" + suffix] = _rms(e["force"][mask])
         out["max_force_error" + suffix] = _max(e["force"][mask])
         out["rms_position_error" + suffix] = _rms(e["position"][mask])
@@ -57,6 +67,15 @@ def compute_metrics(result) -> dict:
         out["rms_velocity_estimation_error" + suffix] = _rms(e["velocity_estimation"][mask])
         out["rms_position_estimation_error" + suffix] = _rms(e["position_estimation"][mask])
     out["settle_time"] = result.settle_time
+    out["window_start"] = float(start) if np.isfinite(start) else None  # [s]
+    out["contact_time"] = t_contact  # [s]
+    lim = getattr(result, "effort_limit", None)
+    if lim is not None and "tau_cmd" in result.arrays and len(t):
+        ratio = np.abs(result.arrays["tau_cmd"]) / lim
+        out["max_torque_ratio"] = float(np.max(ratio))  # max |tau_cmd| / effort limit [-]
+        out["torque_limit_steps"] = int(np.sum(np.any(ratio > 1.0, axis=1)))
+    out["min_manipulability"] = float(np.min(result.arrays["manipulability"])) if len(t) else None
+    out["warnings"] = list(getattr(result, "warnings", []))
     out["steps"] = int(result.steps)
     out["wall_time_s"] = float(result.wall_time_s)
     out["diverged"] = result.diverged

@@ -52,6 +52,7 @@ class Plant:
         self._fid = robot.ee_frame_id
         self._rows = robot._rows
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._pose = robot.task == "pose"
         self.reset()
 
     def reset(self) -> None:
@@ -60,13 +61,18 @@ class Plant:
         self.v = self.v0.copy()
 
     # ------------------------------------------------------------ physics
-    def contact(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(X [m], J, F_e [N]) at q."""
+    def contact(self, q: np.ndarray, v: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(X, J, F_e [N]) at (q, v) in the task coordinates of the robot model."""
         model, data = self._model, self._data
         pin.computeJointJacobians(model, data, q)
-        X = pin.updateFramePlacement(model, data, self._fid).translation[self._rows]
-        J = pin.getFrameJacobian(model, data, self._fid, self._ref)[self._rows]
-        return X, J, self.env.wrench(X)
+        oMf = pin.updateFramePlacement(model, data, self._fid)
+        if self._pose:
+            X, J = self.robot._pose(oMf, pin.getFrameJacobian(model, data, self._fid, self._ref))
+        else:
+            X = oMf.translation[self._rows]
+            J = pin.getFrameJacobian(model, data, self._fid, self._ref)[self._rows]
+        dX = None if (v is None or self.env.D_e is None) else J @ v
+        return X, J, self.env.wrench(X, dX)
 
     def tau_d(self, t: float) -> np.ndarray:
         """External disturbance tau_d(t) [N m]."""
@@ -83,7 +89,7 @@ class Plant:
 
     def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """ddq [rad/s^2] from Eq. (1)."""
-        _, J, F_e = self.contact(q)
+        _, J, F_e = self.contact(q, v)
         u = tau - J.T @ F_e - self.friction(v) - self.tau_d(t)
         return pin.aba(self._model, self._data, q, v, u).copy()
 
@@ -112,7 +118,7 @@ class Plant:
     # -------------------------------------------------------- measurements
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
         """What leaves the plant: (q [rad], F_e [N])."""
-        return self.q.copy(), self.contact(self.q)[2]
+        return self.q.copy(), self.contact(self.q, self.v)[2]
 
     def true_velocity(self) -> np.ndarray:
         return self.v.copy()

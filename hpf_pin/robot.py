@@ -7,16 +7,17 @@ once per control period; the single-quantity methods are for tests and tools.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import NamedTuple, Sequence
+from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 import pinocchio as pin
 
 from .errors import DimensionError, FrameNotFound, ModelError
 
-__all__ = ["RobotModel", "ModelTerms", "TASK_AXES"]
+__all__ = ["RobotModel", "ModelTerms", "TASK_AXES", "TASKS"]
 
 TASK_AXES = ("x", "y", "z")
+TASKS = ("position", "pose")
 
 
 class ModelTerms(NamedTuple):
@@ -42,10 +43,17 @@ def _axis_rows(axes: Sequence[str]) -> np.ndarray:
 
 
 class RobotModel:
-    """A fixed-base serial arm with one end-effector frame and a position task.
+    """A fixed-base serial arm with one end-effector frame and a task space.
 
-    ``task_axes`` picks the rows of the world-frame position that form the task
-    (m = len(task_axes)); the paper's planar arm uses ("x", "y").
+    ``task="position"``: X is the world position of the frame; ``task_axes`` picks its
+    rows (m = len(task_axes)); the paper's planar arm uses ("x", "y").
+
+    ``task="pose"`` (m = 6): X = [p; r], p the world position [m] and
+    r = log3(R R_ref^T) [rad] the rotation vector, in world axes, from the reference
+    orientation R_ref (default: the identity; see :meth:`set_orientation_reference`)
+    to the frame's orientation R. Its Jacobian is exactly dX/dq:
+    J = [J_v; Jlog3(R R_ref^T) (R R_ref^T)^T J_w], with J_v, J_w the frame Jacobian
+    in LOCAL_WORLD_ALIGNED.
     """
 
     def __init__(
@@ -54,6 +62,7 @@ class RobotModel:
         ee_frame: str,
         task_axes: Sequence[str] = TASK_AXES,
         name: str = "robot",
+        task: str = "position",
     ):
         _check_serial_fixed_base(model)
         frames = [f.name for f in model.frames]
@@ -64,27 +73,28 @@ class RobotModel:
         self.name = name
         self.ee_frame = ee_frame
         self.ee_frame_id = model.getFrameId(ee_frame)
-        self.task_axes = tuple(task_axes)
-        self._rows = _axis_rows(self.task_axes)
+        if task not in TASKS:
+            raise ModelError(f"task {task!r} is not one of {list(TASKS)}")
+        self.task = task
+        self.task_axes = tuple(task_axes) if task == "position" else ("x", "y", "z", "rx", "ry", "rz")
+        self._rows = _axis_rows(self.task_axes) if task == "position" else np.arange(3)
+        self.R_ref = np.eye(3)
         self.n = model.nv  # joints
-        self.m = len(self._rows)  # task dimensions
+        self.m = len(self._rows) if task == "position" else 6  # task dimensions
         self.joint_names = [model.names[i] for i in range(1, model.njoints)]
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._aux_data = model.createData()  # for finite differences, not to disturb self.data
 
     # ------------------------------------------------------------------ loading
     @classmethod
-    def from_urdf(
-        cls,
-        path: str | Path,
-        ee_frame: str,
-        gravity: Sequence[float] = (0.0, 0.0, -9.81),
-        task_axes: Sequence[str] = TASK_AXES,
-    ) -> "RobotModel":
+    def from_urdf(cls, path: str | Path, ee_frame: str, gravity: Sequence[float] = (0.0, 0.0, -9.81),
+                  task_axes: Sequence[str] = TASK_AXES, **kw) -> "RobotModel":
         """Load a URDF file; ``gravity`` is the world gravity vector [m/s^2]."""
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file {str(path)!r} does not exist")
-        return cls.from_urdf_string(path.read_text(), ee_frame, gravity, task_axes, name=path.stem)
+        kw.setdefault("name", path.stem)
+        return cls.from_urdf_string(path.read_text(), ee_frame, gravity, task_axes, **kw)
 
     @classmethod
     def from_urdf_string(
@@ -94,18 +104,33 @@ class RobotModel:
         gravity: Sequence[float] = (0.0, 0.0, -9.81),
         task_axes: Sequence[str] = TASK_AXES,
         name: str = "robot",
+        joints: Optional[Sequence[str]] = None,
+        locked: Optional[dict[str, float]] = None,
+        task: str = "position",
     ) -> "RobotModel":
-        """Build from URDF text; ``gravity`` is the world gravity vector [m/s^2]."""
+        """Build from URDF text; ``gravity`` is the world gravity vector [m/s^2].
+
+        ``joints`` lists the actuated joints (default: every non-fixed joint); the others
+        are locked at ``locked[name]`` [rad or m] (default 0, the neutral position).
+        """
         try:
             model = pin.buildModelFromXML(xml)
         except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ModelError(f"URDF does not parse: {first}") from None
+        model = _select_joints(model, joints, locked or {})
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ModelError(f"gravity must be 3 finite numbers [m/s^2], got {list(np.ravel(g))}")
         model.gravity.linear = g
-        return cls(model, ee_frame, task_axes, name=name or model.name)
+        return cls(model, ee_frame, task_axes, name=name or model.name, task=task)
+
+    def set_orientation_reference(self, R_ref: np.ndarray) -> None:
+        """Reference orientation R_ref (3 x 3, world) of the pose task's rotation vector."""
+        R = np.asarray(R_ref, dtype=float)
+        if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-8):
+            raise ModelError("orientation reference must be a 3 x 3 rotation matrix")
+        self.R_ref = R.copy()
 
     # ------------------------------------------------------------ hot-loop call
     def terms(self, q: np.ndarray, v: np.ndarray) -> ModelTerms:
@@ -124,13 +149,36 @@ class RobotModel:
         return M, C, G
 
     def kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(X [m], J, dJ/dt) of the task at (q, v)."""
+        """(X, J, dJ/dt) of the task at (q, v); X in [m] (and [rad] for a pose task)."""
         model, data, fid, rows = self.model, self.data, self.ee_frame_id, self._rows
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        X = pin.updateFramePlacement(model, data, fid).translation[rows]
-        J = pin.getFrameJacobian(model, data, fid, self._ref)[rows]
-        dJ = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)[rows]
+        oMf = pin.updateFramePlacement(model, data, fid)
+        if self.task == "position":
+            X = oMf.translation[rows]
+            J = pin.getFrameJacobian(model, data, fid, self._ref)[rows]
+            dJ = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)[rows]
+            return X, J, dJ
+        J6 = pin.getFrameJacobian(model, data, fid, self._ref)
+        dJ_v = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)[:3]
+        X, J = self._pose(oMf, J6)
+        # the rotation rows' derivative by a central difference along v (used only
+        # by jdot_feedforward); the position rows are analytic
+        eps = 1e-6 / max(1.0, float(np.max(np.abs(v))))
+        Jp = self._pose_jacobian(q + eps * v)
+        Jm = self._pose_jacobian(q - eps * v)
+        dJ = np.vstack([dJ_v, (Jp[3:] - Jm[3:]) / (2 * eps)])
         return X, J, dJ
+
+    def _pose(self, oMf: pin.SE3, J6: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        E = oMf.rotation @ self.R_ref.T
+        r = pin.log3(E)
+        J = np.vstack([J6[:3], pin.Jlog3(E) @ E.T @ J6[3:]])
+        return np.concatenate([oMf.translation, r]), J
+
+    def _pose_jacobian(self, q: np.ndarray) -> np.ndarray:
+        data = self._aux_data
+        J6 = pin.computeFrameJacobian(self.model, data, q, self.ee_frame_id, self._ref)
+        return self._pose(data.oMf[self.ee_frame_id], J6)[1]
 
     # ---------------------------------------------------- single quantities
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
@@ -150,8 +198,10 @@ class RobotModel:
         return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
     def ee_position(self, q: np.ndarray) -> np.ndarray:
-        """Task position X = L(q) of the end-effector frame [m]."""
+        """Task coordinates X = L(q) of the end-effector frame [m] (and [rad] for a pose task)."""
         self._check_q(q)
+        if self.task == "pose":
+            return self.kinematics(q, np.zeros(self.n))[0].copy()
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[self.ee_frame_id].translation[self._rows].copy()
 
@@ -162,8 +212,10 @@ class RobotModel:
         return pin.SE3(self.data.oMf[self.ee_frame_id])
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """Task Jacobian J(q), shape (m, n) [m/rad]."""
+        """Task Jacobian J(q) = dX/dq, shape (m, n)."""
         self._check_q(q)
+        if self.task == "pose":
+            return self._pose_jacobian(q).copy()
         J = pin.computeFrameJacobian(self.model, self.data, q, self.ee_frame_id, self._ref)
         return J[self._rows].copy()
 
@@ -181,10 +233,56 @@ class RobotModel:
     def frame_names(self) -> list[str]:
         return [f.name for f in self.model.frames]
 
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """URDF effort limits per joint [N m] (inf where the URDF gives none)."""
+        e = np.asarray(self.model.effortLimit, dtype=float).copy()
+        e[e <= 0] = np.inf
+        return e
+
+    def manipulability(self, J: np.ndarray) -> float:
+        """Yoshikawa's measure sqrt(det(J J^T)) of a task Jacobian."""
+        return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+
     def _check_q(self, *arrays: np.ndarray) -> None:
         for a in arrays:
             if np.shape(a) != (self.n,):
                 raise DimensionError(f"expected a vector of {self.n} joint values, got shape {np.shape(a)}")
+
+
+def _select_joints(model: pin.Model, joints: Optional[Sequence[str]], locked: dict[str, float]) -> pin.Model:
+    """The model reduced to ``joints`` (all others locked), or the model itself."""
+    names = [model.names[i] for i in range(1, model.njoints)]
+    for name in locked:
+        if name not in names:
+            raise ModelError(f"robot.locked: {name!r} is not a joint of the URDF; joints: {names}")
+    if joints is None:
+        if locked:
+            raise ModelError("robot.locked needs robot.joints: list the actuated joints, the rest are locked")
+        return model
+    joints = list(joints)
+    for name in joints:
+        if name not in names:
+            raise ModelError(f"robot.joints: {name!r} is not a joint of the URDF; joints: {names}")
+    if len(set(joints)) != len(joints):
+        raise ModelError(f"robot.joints: {joints} lists a joint twice")
+    lock_ids = [model.getJointId(nm) for nm in names if nm not in joints]
+    for name in locked:
+        if name in joints:
+            raise ModelError(f"robot.locked: {name!r} is also in robot.joints")
+    q_ref = pin.neutral(model)
+    for name, value in locked.items():
+        jm = model.joints[model.getJointId(name)]
+        if jm.nq != 1:
+            raise ModelError(f"robot.locked: joint {name!r} has {jm.nq} coordinates; only 1-DOF joints can be set")
+        q_ref[jm.idx_q] = float(value)
+    if not lock_ids:
+        return model
+    reduced = pin.buildReducedModel(model, lock_ids, q_ref)
+    order = [reduced.names[i] for i in range(1, reduced.njoints)]
+    if order != [nm for nm in names if nm in joints]:  # pragma: no cover - Pinocchio keeps the order
+        raise ModelError(f"robot.joints: reduced model has joints {order}")
+    return reduced
 
 
 def _check_serial_fixed_base(model: pin.Model) -> None:
@@ -195,7 +293,8 @@ def _check_serial_fixed_base(model: pin.Model) -> None:
         kind = jm.shortname()
         if kind == "JointModelFreeFlyer" or kind == "JointModelPlanar":
             raise ModelError(
-                f"joint {model.names[i]!r} is a floating base ({kind}); only fixed-base arms are supported"
+                f"joint {model.names[i]!r} is a floating base ({kind}); only fixed-base arms are supported "
+                "(list a serial chain in robot.joints to lock the base)"
             )
         if jm.nq != jm.nv or jm.nv != 1:
             raise ModelError(
@@ -205,5 +304,6 @@ def _check_serial_fixed_base(model: pin.Model) -> None:
         if model.parents[i] != i - 1:
             raise ModelError(
                 f"the model is not a serial chain: joint {model.names[i]!r} hangs from "
-                f"{model.names[model.parents[i]]!r}, not from {model.names[i - 1]!r}"
+                f"{model.names[model.parents[i]]!r}, not from {model.names[i - 1]!r}; "
+                "list the chain's joints in robot.joints to lock the others"
             )

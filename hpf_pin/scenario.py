@@ -62,23 +62,31 @@ def build_models(cfg: ScenarioConfig) -> Models:
     if not path.is_file():
         raise ConfigError(f"robot.urdf: file {str(path)!r} does not exist")
     xml = path.read_text()
-    kw = dict(ee_frame=rc.ee_frame, gravity=rc.gravity, task_axes=rc.task_axes)
+    kw = dict(ee_frame=rc.ee_frame, gravity=rc.gravity, task_axes=rc.task_axes, joints=rc.joints,
+              locked=dict(rc.locked), task=rc.task)
     actual = RobotModel.from_urdf_string(xml, name=path.stem, **kw)
     nominal = RobotModel.from_urdf_string(perturb_urdf(xml, cfg.nominal), name=path.stem + "_nominal", **kw)
     if cfg.simulation.controller_kinematics == "actual":
         kin = RobotModel.from_urdf_string(xml, name=path.stem, **kw)  # own data
     else:
         kin = nominal
+    if rc.task == "pose":  # the rotation vector is measured from the actual tool's orientation at q0
+        q0 = as_vector(rc.q0, actual.n, "robot.q0")
+        R0 = actual.ee_placement(q0).rotation
+        for r in {id(x): x for x in (actual, nominal, kin)}.values():
+            r.set_orientation_reference(R0)
     return Models(actual, nominal, kin)
 
 
 def build_environment(cfg: ScenarioConfig, m: int) -> ContactEnvironment:
     ec = cfg.environment
     if ec.type == "plane":
+        dim = 3 if m == 6 else m  # a pose task's plane lives in its position rows
         for key in ("point", "normal"):
-            if len(getattr(ec, key)) != m:
-                raise ConfigError(f"environment.{key}: expected {m} values (one per task axis), got {len(getattr(ec, key))}")
-        return ContactEnvironment.plane(ec.point, ec.normal, ec.stiffness, ec.unilateral)
+            if len(getattr(ec, key)) != dim:
+                raise ConfigError(f"environment.{key}: expected {dim} values (one per position axis), "
+                                  f"got {len(getattr(ec, key))}")
+        return ContactEnvironment.plane(ec.point, ec.normal, ec.stiffness, ec.unilateral, ec.damping, m=m)
     K_e = np.asarray(ec.K_e, dtype=float)
     if K_e.shape != (m, m):
         raise ConfigError(f"environment.K_e: expected a {m} x {m} matrix, got shape {list(K_e.shape)}")
@@ -111,4 +119,6 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
     return Simulation(plant=plant, observer=observer, controller=controller, nominal=models.nominal,
                       kinematics=models.kinematics, env=env, refs=refs, dt=dt,
                       duration=float(cfg.simulation.duration), settle_time=float(cfg.simulation.settle_time),
-                      max_velocity=float(cfg.simulation.max_velocity), name=cfg.name)
+                      max_velocity=float(cfg.simulation.max_velocity), name=cfg.name,
+                      settle_from=cfg.simulation.settle_from, clip_torque=cfg.simulation.clip_torque,
+                      singularity_threshold=float(cfg.simulation.singularity_threshold))

@@ -9,6 +9,7 @@ kinematics (X, J, dJ) once.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Optional
@@ -28,8 +29,8 @@ __all__ = ["References", "Simulation", "SimulationResult", "LOG_KEYS"]
 #: Arrays of a run's log, with their units.
 LOG_KEYS = {
     "t": "s", "q": "rad", "v": "rad/s", "q_hat": "rad", "v_hat": "rad/s", "tau": "N m",
-    "tau_e": "N m", "X": "m", "X_d": "m", "F": "N", "F_d": "N", "F_e": "N", "s_hat": "rad/s",
-    "manipulability": "-",
+    "tau_e": "N m", "tau_cmd": "N m", "X": "m", "X_d": "m", "F": "N", "F_d": "N", "F_e": "N",
+    "s_hat": "rad/s", "manipulability": "-",
 }
 
 
@@ -60,6 +61,9 @@ class SimulationResult:
     diverged: Optional[str] = None  # the divergence message, if the run stopped early
     timing: dict = field(default_factory=dict)
     interrupted: bool = False  # stopped by Ctrl-C
+    settle_from: str = "start"  # "contact": the metrics window opens settle_time after contact
+    effort_limit: Optional[np.ndarray] = None  # [N m] per joint
+    warnings: list = field(default_factory=list)  # messages raised once during the run
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.arrays[key]
@@ -87,12 +91,17 @@ class Simulation:
 
     def __init__(self, plant: Plant, observer: Observer, controller: Controller, nominal: RobotModel,
                  kinematics: RobotModel, env: ContactEnvironment, refs: References, dt: float,
-                 duration: float, settle_time: float = 2.0, max_velocity: float = 1e3, name: str = "run"):
+                 duration: float, settle_time: float = 2.0, max_velocity: float = 1e3, name: str = "run",
+                 settle_from: str = "start", clip_torque: bool = False, singularity_threshold: float = 1e-3):
         self.plant, self.observer, self.controller = plant, observer, controller
         self.nominal, self.kinematics, self.env, self.refs = nominal, kinematics, env, refs
         self.dt, self.duration, self.settle_time = dt, duration, settle_time
         self.max_velocity = max_velocity
         self.name = name
+        self.settle_from = settle_from
+        self.clip_torque = clip_torque
+        self.singularity_threshold = singularity_threshold
+        self.effort_limit = plant.robot.effort_limit  # [N m]
 
     def reset(self) -> None:
         self.plant.reset()
@@ -112,8 +121,11 @@ class Simulation:
         N = int(round(duration / self.dt))
         n, m, s = self.plant.robot.n, self.env.m, self.env.s
         shapes = {"t": (), "q": (n,), "v": (n,), "q_hat": (n,), "v_hat": (n,), "tau": (n,), "tau_e": (n,),
-                  "X": (m,), "X_d": (m,), "F": (s,), "F_d": (s,), "F_e": (m,), "s_hat": (n,),
+                  "tau_cmd": (n,), "X": (m,), "X_d": (m,), "F": (s,), "F_d": (s,), "F_e": (m,), "s_hat": (n,),
                   "manipulability": ()}
+        lim, clip = self.effort_limit, self.clip_torque
+        warned_singular = warned_limit = False
+        warnings_: list[str] = []
         log = {k: np.full((N,) + sh, np.nan) for k, sh in shapes.items()}
         plant, obs, ctrl, env, refs = self.plant, self.observer, self.controller, self.env, self.refs
         nominal, kin = self.nominal, self.kinematics
@@ -144,7 +156,9 @@ class Simulation:
                 tau_e = J.T @ F_e
                 ref = refs(t)
                 c2 = clock()
-                tau = ctrl.step(t, q, v_hat, F, tau_e, terms, ref)
+                tau_cmd = ctrl.step(t, q, v_hat, F, tau_e, terms, ref)
+                over = np.abs(tau_cmd) > lim
+                tau = np.clip(tau_cmd, -lim, lim) if (clip and over.any()) else tau_cmd
                 c3 = clock()
                 log["t"][k] = t
                 log["q"][k] = q
@@ -152,6 +166,7 @@ class Simulation:
                 log["q_hat"][k] = q_hat
                 log["v_hat"][k] = v_hat
                 log["tau"][k] = tau
+                log["tau_cmd"][k] = tau_cmd
                 log["tau_e"][k] = tau_e
                 log["X"][k] = X
                 log["X_d"][k] = ref.X_d
@@ -159,7 +174,17 @@ class Simulation:
                 log["F_d"][k] = ref.F_d
                 log["F_e"][k] = F_e
                 log["s_hat"][k] = getattr(ctrl, "s_hat", np.nan)
-                log["manipulability"][k] = np.sqrt(max(np.linalg.det(J @ J.T), 0.0))
+                w = log["manipulability"][k] = np.sqrt(max(np.linalg.det(J @ J.T), 0.0))
+                if w < self.singularity_threshold and not warned_singular:
+                    warned_singular = True
+                    warnings_.append(f"near a singularity at t = {t:.3f} s: manipulability {w:.2e} "
+                                     f"< {self.singularity_threshold:g}")
+                if over.any() and not warned_limit:
+                    warned_limit = True
+                    j = int(np.argmax(np.abs(tau_cmd) / lim))
+                    warnings_.append(f"torque limit hit at t = {t:.3f} s: joint {j + 1} asks "
+                                     f"{tau_cmd[j]:.1f} N m, limit {lim[j]:g} N m"
+                                     + (" (clipped)" if clip else " (not clipped)"))
                 if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(v_hat))):
                     raise DivergenceError(f"non-finite torque or velocity estimate at t = {t:.3f} s", t, k)
                 c4 = clock()
@@ -196,5 +221,7 @@ class Simulation:
             tm = {"plant_us": 1e6 * t_plant / k, "model_us": 1e6 * t_model / k,
                   "observer_us": 1e6 * t_obs / k, "controller_us": 1e6 * t_ctrl / k,
                   "step_us": 1e6 * wall / k}
+        for msg in warnings_:
+            warnings.warn(msg, RuntimeWarning, stacklevel=2)
         return SimulationResult(self.name, arrays, env.K_minus, self.settle_time, dt, k, wall, diverged, tm,
-                                interrupted)
+                                interrupted, self.settle_from, lim.copy(), warnings_)

@@ -1,0 +1,78 @@
+"""Robot descriptions bundled in the ``example-robot-data`` wheel, found without a network.
+
+The wheel has no importable loader; its files sit in the installed distribution under
+``cmeel.prefix/share/example-robot-data/robots/``. They are found through the
+distribution's file list, and that ``robots`` folder is the package directory that
+resolves ``package://`` mesh URIs.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+from functools import lru_cache
+from pathlib import Path
+
+from .errors import ConfigError
+
+__all__ = ["ROBOTS", "robots_dir", "find_robot", "package_dirs_for", "available"]
+
+#: Short names of the arms used in configs -> URDF path inside the robots folder.
+ROBOTS = {
+    "ur3": "ur_description/urdf/ur3_robot.urdf",
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "ur10": "ur_description/urdf/ur10_robot.urdf",
+    "panda": "panda_description/urdf/panda.urdf",
+    "z1": "z1_description/urdf/z1.urdf",
+    "kinova": "kinova_description/robots/kinova.urdf",
+    "double_pendulum": "double_pendulum_description/urdf/double_pendulum.urdf",
+    "so100": "so_arm_description/urdf/so100.urdf",
+}
+
+_MARK = "share/example-robot-data/robots/"
+
+
+@lru_cache(maxsize=1)
+def robots_dir() -> Path:
+    """The installed example-robot-data ``robots`` folder."""
+    try:
+        dist = md.distribution("example-robot-data")
+    except md.PackageNotFoundError:
+        raise ConfigError("robot.name: the example-robot-data package is not installed") from None
+    for f in dist.files or ():
+        s = str(f).replace("\\", "/")
+        if _MARK in s and s.endswith(".urdf"):
+            full = Path(dist.locate_file(f))
+            rel = s.split(_MARK, 1)[1]
+            return Path(str(full)[: -len(rel)]).resolve()
+    raise ConfigError("robot.name: no URDF found in the example-robot-data distribution")
+
+
+def available() -> list[str]:
+    """Names that :func:`find_robot` accepts: the table above, then every bundled URDF stem."""
+    base = robots_dir()
+    stems = sorted({p.stem for p in base.rglob("*.urdf")})
+    return sorted(ROBOTS) + [s for s in stems if s not in ROBOTS]
+
+
+def find_robot(name: str) -> Path:
+    """URDF path of an example-robot-data robot, by short name (``ur5``) or file stem."""
+    base = robots_dir()
+    if name in ROBOTS:
+        path = base / ROBOTS[name]
+        if path.is_file():
+            return path
+    matches = sorted(base.rglob(f"{name}.urdf"))
+    if matches:
+        return matches[0]
+    raise ConfigError(f"robot.name: {name!r} is not an example-robot-data robot; names: {available()}")
+
+
+def package_dirs_for(urdf: Path) -> list[str]:
+    """Folders that resolve ``package://`` URIs of ``urdf``: its ancestors, and the bundled robots."""
+    urdf = Path(urdf).resolve()
+    dirs = [str(p) for p in urdf.parents[:3]]
+    try:
+        dirs.append(str(robots_dir()))
+    except ConfigError:
+        pass
+    return dirs
