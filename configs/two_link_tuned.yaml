@@ -3,7 +3,7 @@
 # - RBF width 3 instead of 0.5, so the networks activate at the operating point
 #   q ~ (1.1, -1.8) (ERRATA 17: with width 0.5 every activation is below 1e-6);
 # - gamma (= Gamma^-1) 500 instead of 5 in both weight laws;
-# - boundary layers sat(x/phi) for sgn, phi_o = 3e-4 rad, phi_c = 1e-2 rad/s.
+# - boundary layers sat(x/phi) for sgn, phi_o = 1e-3 rad, phi_c = 1e-2 rad/s.
 name: two_link_tuned
 description: NNO + HPFTC on the paper's two-link arm, wall at x = 1 m, tuned RBF width, learning rates and boundary layers
 
@@ -52,7 +52,7 @@ observer:
   gamma: 500.0                         # Gamma_o^-1 (paper: 5)
   psi_M: 1.0e-8
   rho: 50.0
-  robust: {type: sat, phi: 3.0e-4}     # [rad] boundary layer on x~1
+  robust: {type: sat, phi: 1.0e-3}     # [rad] boundary layer on x~1
   rbf: {layout: diagonal, nodes: 20, range: [-5, 5], width: 3.0}
   integrator: semi_implicit            # explicit Euler rings at 1 kHz (ERRATA 15)
   q_hat0: [pi/3, -2*pi/3]

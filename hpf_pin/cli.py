@@ -1,4 +1,5 @@
-"""The ``hpf-pin`` command line: ``hpf-pin run [CONFIG] [--out DIR] [--duration S]``.
+"""The ``hpf-pin`` command line: ``hpf-pin run [CONFIG] [--out DIR] [--duration S]``,
+``hpf-pin inspect [CONFIG]``.
 
 Errors become one line on stderr and a non-zero exit (2 for bad input, 1 for a run
 that diverged); whatever was computed before is written first.
@@ -87,6 +88,69 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def inspect_model(cfg, stream=None) -> dict:
+    """Print the model of a config: joints, masses, frames, the tool pose at q0 and a gain check.
+
+    The check is rough: per joint, K_d dt / M_ii(q0) must stay below 2 for the discrete
+    damping loop (and the observer's K1 dt, K2 dt^2 well below 1).
+    """
+    import numpy as np
+
+    from .scenario import build_models
+    from .schema import as_vector
+
+    stream = sys.stdout if stream is None else stream
+    models = build_models(cfg)
+    robot, nominal = models.actual, models.nominal
+    model = robot.model
+    q0 = as_vector(cfg.robot.q0, robot.n, "robot.q0")
+    P = lambda *a: print(*a, file=stream)  # noqa: E731
+    P(f"robot {robot.name}: {cfg.urdf_path()}")
+    P(f"  n = {robot.n} joints, task {robot.task} {list(robot.task_axes)} (m = {robot.m}), tool frame {robot.ee_frame!r}")
+    P(f"  {'joint':<22} {'type':<22} {'lower':>8} {'upper':>8} {'effort':>8} {'mass':>8} {'nominal':>8}")
+    for i in range(1, model.njoints):
+        j = model.joints[i]
+        lo, hi = model.lowerPositionLimit[j.idx_q], model.upperPositionLimit[j.idx_q]
+        P(f"  {model.names[i]:<22} {j.shortname():<22} {lo:>8.3f} {hi:>8.3f} {model.effortLimit[j.idx_v]:>8.1f} "
+          f"{model.inertias[i].mass:>8.3f} {nominal.model.inertias[i].mass:>8.3f}")
+    P(f"  total mass {sum(model.inertias[i].mass for i in range(1, model.njoints)):.3f} kg "
+      f"(nominal {sum(nominal.model.inertias[i].mass for i in range(1, model.njoints)):.3f} kg)")
+    frames = [f.name for f in model.frames]
+    P(f"  frames: {', '.join(frames)}")
+    T = robot.ee_placement(q0)
+    P(f"  tool at q0: position {np.round(T.translation, 4).tolist()} m")
+    P(f"  tool rotation at q0: {np.round(T.rotation, 3).tolist()}")
+    X, J, _ = robot.kinematics(q0, np.zeros(robot.n))
+    w = robot.manipulability(J)
+    P(f"  task X(q0) = {np.round(X, 4).tolist()}, manipulability {w:.3g}")
+    M0 = nominal.mass_matrix(q0)
+    dt = float(cfg.simulation.dt)
+    report = {"manipulability": w, "joints": []}
+    ctrl = cfg.controller
+    if hasattr(ctrl, "K_d"):
+        K_d = as_vector(ctrl.K_d, robot.n, "controller.K_d")
+        P(f"  gain check at q0, dt = {dt:g} s (K_d dt / M0_ii < 2 for a stable damping loop; < 0.5 is comfortable):")
+        for i in range(robot.n):
+            r = K_d[i] * dt / M0[i, i]
+            flag = "ok" if r < 0.5 else ("marginal" if r < 2 else "UNSTABLE")
+            P(f"    {robot.joint_names[i]:<22} M0_ii {M0[i, i]:>9.4f} kg m^2  K_d {K_d[i]:>8.2f}  ratio {r:>7.3f}  {flag}")
+            report["joints"].append({"name": robot.joint_names[i], "M0_ii": float(M0[i, i]), "ratio": float(r)})
+    obs = cfg.observer
+    if hasattr(obs, "K2"):
+        K1 = as_vector(obs.K1, robot.n, "observer.K1")
+        K2 = as_vector(obs.K2, robot.n, "observer.K2")
+        P(f"  observer: max K1 dt = {K1.max() * dt:.3g}, max K2 dt^2 = {K2.max() * dt * dt:.3g} (keep well below 1)")
+    return report
+
+
+def _cmd_inspect(args) -> int:
+    from .config import load_config, preset_path
+
+    cfg = load_config(Path(args.config) if args.config else preset_path("paper"))
+    inspect_model(cfg)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hpf-pin", description="Observer-based hybrid position/force control on URDF arms")
     sub = p.add_subparsers(dest="command", required=True)
@@ -97,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-figure", action="store_true", help="skip figure.png")
     r.set_defaults(func=_cmd_run)
+    i = sub.add_parser("inspect", help="print a config's model, tool pose at q0 and a gain check")
+    i.add_argument("config", nargs="?", help="scenario YAML (default: the paper preset)")
+    i.set_defaults(func=_cmd_inspect)
     return p
 
 

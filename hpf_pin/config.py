@@ -206,7 +206,7 @@ class ScenarioConfig(Strict):
 
             return find_robot(self.robot.name)
         p = Path(self.robot.urdf)
-        return p if p.is_absolute() else Path(self.base_dir) / p
+        return (p if p.is_absolute() else Path(self.base_dir) / p).resolve()
 
 
 def _format_errors(err: ValidationError, source: str) -> str:

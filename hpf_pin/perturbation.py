@@ -67,7 +67,8 @@ def _load(xml: str):
     import yourdfpy
 
     try:
-        return yourdfpy.URDF.load(io.BytesIO(xml.encode()), build_scene_graph=False, load_meshes=False)
+        return yourdfpy.URDF.load(io.BytesIO(xml.encode()), build_scene_graph=False, load_meshes=False,
+                                  filename_handler=yourdfpy.filename_handler_null)
     except Exception as exc:
         raise ModelError(f"URDF does not parse: {exc}") from None
 

@@ -14,8 +14,10 @@ acceleration ddq_r = J+ [K+ (ddF_d - K_fp e^_F2) + K- (ddX_d - K_pp e^_X2)] + J-
 so that s^ = v^ - dq_r. J+ is a (damped) pseudo-inverse and J- = I - J+ J.
 
 Options beyond the paper: a boundary layer sat(s^/phi) for sgn (ERRATA 16), a damped
-J+, and ``jdot_feedforward``, which adds -J+ dJ v^ to ddq_r (Eq. 34's -J+ dJ dq term,
-which the paper leaves inside the learned D_c2).
+J+, ``jdot_feedforward``, which adds -J+ dJ v^ to ddq_r (Eq. 34's -J+ dJ dq term,
+which the paper leaves inside the learned D_c2), and a null-space posture gain ``K_np``
+that adds -K_np (q - x_d) to the J- part of dq_r (the paper's J- e^_x2 only damps the
+null-space motion, so a redundant arm's posture would drift).
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ class HPFTCConfig(Strict):
     rbf: RBFConfig = RBFConfig()
     damping: Num = Field(0.0, ge=0)  # damped least squares for J+ [m]
     jdot_feedforward: bool = False
+    K_np: Gain = 0.0  # null-space posture gain [1/s]; 0 is the paper's J- e^_x2 term
 
 
 class HPFTC(Controller):
@@ -64,6 +67,8 @@ class HPFTC(Controller):
         self.K_fp = as_vector(cfg.K_fp, s, "controller.K_fp")
         self.K_d = as_vector(cfg.K_d, n, "controller.K_d")
         self.rho = as_vector(cfg.rho, n, "controller.rho")
+        self.K_np = as_vector(cfg.K_np, n, "controller.K_np")
+        self._posture = bool(np.any(self.K_np))
         self.gamma = float(cfg.gamma)
         self.K_plus, self.K_minus, self.K = env.K_plus, env.K_minus, env.K
         self.net = build_rbf(cfg.rbf, robot.model.lowerPositionLimit, robot.model.upperPositionLimit,
@@ -87,9 +92,13 @@ class HPFTC(Controller):
         e_X = X - ref.X_d  # e_X1 [m]
         e_F2 = self.K @ X2 - ref.dF_d  # e^_F2 [N/s]
         e_X2 = X2 - ref.dX_d  # e^_X2 [m/s]
-        s_hat = Jp @ (Kp @ (e_F2 + self.K_fp * e_F) + Km @ (e_X2 + self.K_pp * e_X)) + Jm @ (v_hat - ref.dx_d)
-        dq_r = Jp @ (Kp @ (ref.dF_d - self.K_fp * e_F) + Km @ (ref.dX_d - self.K_pp * e_X)) + Jm @ ref.dx_d
-        ddq_r = Jp @ (Kp @ (ref.ddF_d - self.K_fp * e_F2) + Km @ (ref.ddX_d - self.K_pp * e_X2)) + Jm @ ref.ddx_d
+        dx_r, ddx_r = ref.dx_d, ref.ddx_d  # joint-space reference of the null-space term
+        if self._posture:
+            dx_r = dx_r - self.K_np * (q - ref.x_d)
+            ddx_r = ddx_r - self.K_np * (v_hat - ref.dx_d)
+        dq_r = Jp @ (Kp @ (ref.dF_d - self.K_fp * e_F) + Km @ (ref.dX_d - self.K_pp * e_X)) + Jm @ dx_r
+        ddq_r = Jp @ (Kp @ (ref.ddF_d - self.K_fp * e_F2) + Km @ (ref.ddX_d - self.K_pp * e_X2)) + Jm @ ddx_r
+        s_hat = v_hat - dq_r  # Eq. (40): J+ (K+ E^_F + K- E^_X) + J- e^_x2, since K+ K + K- = I
         if self.cfg.jdot_feedforward:
             ddq_r = ddq_r - Jp @ (dJ @ v_hat)
         xin = self._xin

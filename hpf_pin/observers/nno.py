@@ -10,7 +10,17 @@ with x~1 = q - x^1. Departures from the printed text: the signs of Eqs. (27) and
 the optional boundary layer sat(x~1/phi) for sgn (ERRATA 16).
 
 Discretisation (ERRATA 15): explicit Euler rings at the paper's gains at 1 kHz, so the
-default is semi-implicit Euler: x^2 is updated first and x^1 uses the new x^2.
+default is semi-implicit Euler: x^2 is updated first and x^1 uses the new x^2. The step
+from t_k-1 to t_k takes its innovation x~1 from the newest measurement q_k (``innovation:
+current``, the default), so the estimate the controller uses at t_k has seen q_k. With
+``innovation: previous`` it uses q_k-1: the estimate then lags one period, which is
+harmless on the two-link arm but destabilises the observer-controller loop of a UR5
+(measured: 14 N RMS force error against 0.41 N).
+
+Option beyond the paper: ``model_term: nominal`` feeds the nominal Coriolis and gravity
+forward, M0^-1 (tau - tau_e - C0(x1, x^2) x^2 - G0), so that the network and the robust
+term only carry the residual of D_o (Eq. 11) instead of the whole gravity acceleration.
+The -K1 x^2 term stays, so the error dynamics keep the damping of Eq. (19).
 """
 
 from __future__ import annotations
@@ -41,6 +51,8 @@ class NNOConfig(Strict):
     robust: RobustConfig = RobustConfig()
     rbf: RBFConfig = RBFConfig()
     integrator: Literal["semi_implicit", "euler"] = "semi_implicit"
+    model_term: Literal["paper", "nominal"] = "paper"  # "nominal": also feed forward -M0^-1 (C0 x^2 + G0)
+    innovation: Literal["current", "previous"] = "current"  # which measurement x~1 uses (see module doc)
     q_hat0: Vec | None = None  # [rad]; default: the measured q(0)
     v_hat0: Vec | None = None  # [rad/s]; default: zero
 
@@ -60,6 +72,8 @@ class NNObserver(Observer):
         self.rho = as_vector(cfg.rho, n, "observer.rho")
         self.gamma = float(cfg.gamma)
         self.psi_M = float(cfg.psi_M)
+        self._nominal_term = cfg.model_term == "nominal"
+        self._current = cfg.innovation == "current"
         self.net = build_rbf(cfg.rbf, robot.model.lowerPositionLimit, robot.model.upperPositionLimit,
                              "observer.rbf")
         self.x1_0 = as_vector(ctx.q0 if cfg.q_hat0 is None else cfg.q_hat0, n, "observer.q_hat0")
@@ -71,16 +85,31 @@ class NNObserver(Observer):
         self.x1 = self.x1_0.copy()
         self.x2 = self.x2_0.copy()
         self.W = np.zeros((self.net.N, len(self.x1)))
-        self._q = self.x1.copy()
+        self._last = None
 
     def observe(self, q):
-        self._q = q
+        if self._current and self._last is not None:
+            self._update(q, *self._last)
         return self.x1, self.x2
 
     def advance(self, q, tau, tau_e, terms: ModelTerms) -> None:
+        if self._current:
+            self._last = (q, tau, tau_e, terms)  # used with the next measurement
+        else:
+            self._update(q, q, tau, tau_e, terms)
+
+    def _update(self, q_meas, q, tau, tau_e, terms: ModelTerms) -> None:
+        """One semi-implicit (or explicit) Euler step over the last period.
+
+        ``q_meas`` [rad] gives the innovation x~1; ``q``, ``tau``, ``tau_e`` and ``terms``
+        are those of the period being integrated.
+        """
         dt = self.dt
-        x1t = q - self.x1  # x~1 [rad]
-        a = np.linalg.solve(terms.M, tau - tau_e)  # M0^-1 (tau - tau_e) [rad/s^2]
+        x1t = q_meas - self.x1  # x~1 [rad]
+        u = tau - tau_e
+        if self._nominal_term:
+            u = u - terms.C @ self.x2 - terms.G
+        a = np.linalg.solve(terms.M, u)  # M0^-1 (tau - tau_e [- C0 x^2 - G0]) [rad/s^2]
         xin = self._xin
         n = len(q)
         xin[:n] = q
