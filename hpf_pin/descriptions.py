@@ -3,7 +3,8 @@
 The wheel has no importable loader; its files sit in the installed distribution under
 ``cmeel.prefix/share/example-robot-data/robots/``. They are found through the
 distribution's file list, and that ``robots`` folder is the package directory that
-resolves ``package://`` mesh URIs.
+resolves ``package://`` mesh URIs (with its ``share`` folder, for the URIs of the form
+``package://example-robot-data/robots/...``).
 """
 
 from __future__ import annotations
@@ -72,7 +73,9 @@ def package_dirs_for(urdf: Path) -> list[str]:
     urdf = Path(urdf).resolve()
     dirs = [str(p) for p in urdf.parents[:3]]
     try:
-        dirs.append(str(robots_dir()))
+        base = robots_dir()
+        # package://example-robot-data/robots/... and package://ur_description/...
+        dirs += [str(base.parent.parent), str(base)]
     except ConfigError:
         pass
     return dirs
