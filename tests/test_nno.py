@@ -49,7 +49,8 @@ def test_converges_with_exact_model(two_link):
 def test_converges_with_the_paper_nominal_model(two_link, two_link_nominal):
     cfg = NNOConfig(v_hat0=[1.0, -1.0])  # the paper's gains, sgn robust term
     e, eq = _run_observer(two_link, two_link_nominal, cfg)
-    assert _rms(e[-1000:]) < 0.15  # bounded by the robust term's chatter [rad/s]
+    # sgn at 1 kHz chatters: each step moves x^2 by up to rho_o dt = 0.05 rad/s
+    assert _rms(e[-1000:]) < 5 * 50.0 * DT
     assert _rms(e[-1000:]) < 0.2 * _rms(e[:100])
     assert _rms(eq[-1000:]) < 1e-3  # [rad]
 
