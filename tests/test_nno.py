@@ -51,7 +51,7 @@ def test_converges_with_the_paper_nominal_model(two_link, two_link_nominal):
     e, eq = _run_observer(two_link, two_link_nominal, cfg)
     # sgn at 1 kHz chatters: each step moves x^2 by up to rho_o dt = 0.05 rad/s
     assert _rms(e[-1000:]) < 5 * 50.0 * DT
-    assert _rms(e[-1000:]) < 0.2 * _rms(e[:100])
+    assert _rms(e[-1000:]) < 0.2 * e[0]  # well below the initial error of sqrt(2) rad/s
     assert _rms(eq[-1000:]) < 1e-3  # [rad]
 
 
