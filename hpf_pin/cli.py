@@ -1,4 +1,8 @@
-"""The ``hpf-pin`` command line: ``hpf-pin run [CONFIG] [--out DIR] [--duration S]``.
+"""The ``hpf-pin`` command line.
+
+    hpf-pin run [CONFIG] [--out DIR] [--duration S] [--viz [--zmq-url URL] [--viz-rate N] [--viz-wait]]
+    hpf-pin view DIR [--html FILE] [--zmq-url URL] [--fps N]
+    hpf-pin serve
 
 Errors become one line on stderr and a non-zero exit (2 for bad input, 1 for a run
 that diverged); whatever was computed before is written first.
@@ -9,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -60,12 +65,35 @@ def _cmd_run(args) -> int:
     cfg = load_config(path, overrides)
     sim = build_scenario(cfg)
     out = Path(args.out) if args.out else Path("runs") / cfg.name
-    print(f"hpf-pin: running {cfg.name} ({path}), {cfg.simulation.duration:g} s at dt = {cfg.simulation.dt:g} s",
-          file=sys.stderr)
-    result = sim.run(progress=not args.no_progress)
-    metrics = save_run(result, cfg, out, figure=not args.no_figure)
+    viewer = view = None
+    if args.viz:
+        from .viz import DEFAULT_FPS, live_view, open_viewer
+
+        viewer = open_viewer(args.zmq_url)
+        try:
+            view = live_view(viewer, cfg, sim, fps=args.viz_rate or DEFAULT_FPS, realtime=args.viz_rate is None)
+        except BaseException:
+            viewer.close()
+            raise
+        print(f"hpf-pin: viewer at {viewer.url}", file=sys.stderr, flush=True)
+    try:
+        if viewer is not None and args.viz_wait:
+            print("hpf-pin: waiting for a browser to open the viewer (Ctrl-C to give up)", file=sys.stderr, flush=True)
+            viewer.wait_for_browser()
+        print(f"hpf-pin: running {cfg.name} ({path}), {cfg.simulation.duration:g} s at dt = {cfg.simulation.dt:g} s",
+              file=sys.stderr)
+        result = sim.run(progress=not args.no_progress, on_step=view)
+        metrics = save_run(result, cfg, out, figure=not args.no_figure)
+        if view is not None:
+            view.finish(result)
+    finally:
+        if viewer is not None:
+            viewer.close()
     _print_metrics(metrics)
     print(f"wrote {out}/metrics.json, {out}/log.npz" + ("" if args.no_figure else f", {out}/figure.png"))
+    if view is not None:
+        print(f"hpf-pin: viewer drew {view.frames} frames in {view.draw_time:.2f} s; replay with: hpf-pin view {out}",
+              file=sys.stderr)
     if result.diverged:
         print(f"hpf-pin: error: the run diverged: {result.diverged}; the log up to then is in {out}", file=sys.stderr)
         return 1
@@ -73,6 +101,52 @@ def _cmd_run(args) -> int:
         print(f"hpf-pin: interrupted at step {result.steps}; the log up to then is in {out}", file=sys.stderr)
         return 130
     return 0
+
+
+def _cmd_view(args) -> int:
+    from .viz import DEFAULT_FPS, open_viewer, replay
+
+    viewer = open_viewer(args.zmq_url)
+    try:
+        replay(viewer, args.dir, fps=args.fps or DEFAULT_FPS)
+        if args.html:
+            html = Path(args.html)
+            html.parent.mkdir(parents=True, exist_ok=True)
+            html.write_text(viewer.static_html())
+            print(f"wrote {html}")
+        if viewer.server is None:
+            print(f"hpf-pin: replay loaded into the viewer at {viewer.url}", file=sys.stderr)
+        elif not args.html:
+            print(f"hpf-pin: replaying {args.dir} at {viewer.url} (play and scrub under Open Controls > "
+                  "Animations); Ctrl-C to stop", file=sys.stderr, flush=True)
+            try:
+                while viewer.server.process.poll() is None:
+                    time.sleep(0.5)
+            except KeyboardInterrupt:
+                return 0
+            print("hpf-pin: error: the meshcat server stopped", file=sys.stderr)
+            return 1
+    finally:
+        viewer.close()
+    return 0
+
+
+def _cmd_serve(args) -> int:
+    from .meshcat_server import main as serve
+
+    print("hpf-pin: meshcat server; pass its zmq_url to `hpf-pin run --viz --zmq-url` (Ctrl-C to stop)",
+          file=sys.stderr, flush=True)
+    return serve(["--host", args.host])
+
+
+def _positive(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (x > 0 and x < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return x
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -84,13 +158,34 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--duration", type=float, help="override simulation.duration [s]")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    r.add_argument("--viz", action="store_true", help="show the run live in a meshcat viewer (prints its URL)")
+    r.add_argument("--zmq-url", help="with --viz: use the meshcat server at this ZeroMQ URL instead of starting one")
+    r.add_argument("--viz-rate", type=_positive, metavar="N",
+                   help="with --viz: run as fast as it computes, drawing N frames per simulated second "
+                        "(default: real time, 30 frames/s)")
+    r.add_argument("--viz-wait", action="store_true", help="with --viz: start once a browser has the viewer open")
     r.set_defaults(func=_cmd_run)
+
+    v = sub.add_parser("view", help="replay a saved run (DIR/log.npz, DIR/config.yaml) in a meshcat viewer")
+    v.add_argument("dir", help="output folder of `hpf-pin run`")
+    v.add_argument("--html", metavar="FILE", help="write a self-contained HTML page of the replay and exit")
+    v.add_argument("--zmq-url", help="use the meshcat server at this ZeroMQ URL instead of starting one")
+    v.add_argument("--fps", type=_positive, help="animation frames per simulated second (default 30)")
+    v.set_defaults(func=_cmd_view)
+
+    s = sub.add_parser("serve", help="run a meshcat server in the foreground, for --zmq-url")
+    s.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    s.set_defaults(func=_cmd_serve)
     return p
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command == "run" and not args.viz:
+        for flag, value in (("--zmq-url", args.zmq_url), ("--viz-rate", args.viz_rate), ("--viz-wait", args.viz_wait)):
+            if value:
+                parser.error(f"{flag} needs --viz")
     try:
         return args.func(args)
     except HpfPinError as exc:

@@ -13,6 +13,7 @@ __all__ = [
     "FrameNotFound",
     "DimensionError",
     "DivergenceError",
+    "ViewerError",
 ]
 
 
@@ -48,3 +49,7 @@ class DivergenceError(HpfPinError, RuntimeError):
         self.t = t  # [s]
         self.step = step
         super().__init__(message)
+
+
+class ViewerError(HpfPinError, RuntimeError):
+    """The meshcat viewer could not start, connect, or load what it should show."""

@@ -1,0 +1,48 @@
+"""Screenshot of the live view of any scenario config, made by the project's own command.
+
+    python bench/screenshot_viewer.py CONFIG OUT.png [--duration S] [--size WxH]
+
+Starts a meshcat server, runs ``hpf-pin run CONFIG --viz --zmq-url ...`` against it
+(as fast as it computes), then loads the viewer page in headless Chromium and saves
+what it shows at the end of the run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+from hpf_pin.cli import main as hpf_pin
+from hpf_pin.screenshot import screenshot
+from hpf_pin.viz import start_server
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("config")
+    p.add_argument("out")
+    p.add_argument("--duration", type=float, default=None, help="override simulation.duration [s]")
+    p.add_argument("--size", default="1000x700", help="WIDTHxHEIGHT [px]")
+    args = p.parse_args(argv)
+    w, h = (int(x) for x in args.size.lower().split("x"))
+    server = start_server()
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = ["run", args.config, "--viz", "--zmq-url", server.zmq_url, "--viz-rate", "30",
+                   "--out", str(Path(tmp) / "run"), "--no-progress", "--no-figure"]
+            if args.duration is not None:
+                cmd += ["--duration", str(args.duration)]
+            rc = hpf_pin(cmd)
+            if rc not in (0, 1):
+                return rc
+        screenshot(server.web_url, args.out, size=(w, h))
+    finally:
+        server.close()
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
