@@ -138,7 +138,7 @@ def start_server(host: str = "127.0.0.1", timeout: float = 30.0) -> MeshcatServe
     return server
 
 
-def _check_server(zmq_url: str, timeout_ms: int = 5000) -> str:
+def _check_server(zmq_url: str, timeout_ms: int = 3000) -> str:
     """The web URL of the meshcat server at ``zmq_url``; ViewerError if none answers."""
     import zmq
 
@@ -385,7 +385,8 @@ class Scene:
     def __init__(self, viewer: Viewer, geometry: RobotGeometry, task_axes: Sequence[str],
                  gravity: Sequence[float], X_e: np.ndarray, U_s: np.ndarray, q0: np.ndarray,
                  desired: np.ndarray, force_ref: float):
-        _import_meshcat()
+        meshcat = _import_meshcat()
+        import meshcat.animation
         import meshcat.geometry as mg
         from pinocchio.visualize import MeshcatVisualizer
 
@@ -403,7 +404,8 @@ class Scene:
         self.force_scale = 0.25 * self.reach / max(float(force_ref), 1.0)  # [m/N]
 
         vis = viewer.vis
-        vis.delete()  # a fresh scene, also on a server that showed another run
+        vis.delete()  # a fresh scene, also on a server that showed another run,
+        vis.set_animation(meshcat.animation.Animation(), play=False)  # and no replay left over
         self.root = vis[ROOT]
         self.root.set_transform(_homogeneous(self.R_up, np.zeros(3)))
         vis["/Background"].set_property("top_color", [0.96, 0.96, 0.97])

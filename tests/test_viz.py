@@ -1,0 +1,357 @@
+"""The meshcat viewer: live view, replay, static HTML, drawn in a real (headless) browser.
+
+The browser tests need Debian's ``chromium`` package; without it they fail, they do not
+skip. Screenshots are kept under pytest's tmp_path.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import socket
+import subprocess
+import sys
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from hpf_pin import viz
+from hpf_pin.cli import main
+from hpf_pin.config import load_config, preset_path
+from hpf_pin.scenario import build_scenario
+from hpf_pin.screenshot import find_chromium, read_png, screenshot
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # meshcat's old pyzmq import
+
+PAPER = preset_path("paper")
+TWO_LINK = PAPER.parent.parent / "robots" / "two_link.urdf"
+DURATION = "0.3"  # [s] every run here is this short
+SIZE = (800, 600)  # [px]
+
+
+# ------------------------------------------------------------------ helpers
+@pytest.fixture(scope="session")
+def chromium():
+    exe = find_chromium()
+    if exe is None:
+        pytest.fail("Chromium is not installed; these tests need Debian's `chromium` package "
+                    "(apt-get install -y chromium), or HPF_PIN_CHROMIUM=/path/to/chrome")
+    return exe
+
+
+@pytest.fixture(scope="module")
+def server():
+    s = viz.start_server()
+    yield s
+    s.close()
+
+
+def scene_region(img: np.ndarray) -> np.ndarray:
+    """The 3-D view without meshcat's "Open Controls" bar at the top."""
+    return img[30:]
+
+
+def warm_pixels(img: np.ndarray) -> int:
+    """Pixels of the arm's orange joints and the red force arrow (never in the background)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return int(np.sum((r > 0.6) & (r - b > 0.35) & (r - g > 0.15)))
+
+
+def row_variation(img: np.ndarray) -> float:
+    """Largest standard deviation of colour along one row: ~0 for a background gradient."""
+    return float(np.max(img.std(axis=1)))
+
+
+def assert_drawn(shot: Path, empty: Path) -> None:
+    img, ref = scene_region(read_png(shot)), scene_region(read_png(empty))
+    assert img.shape == ref.shape == (SIZE[1] - 30, SIZE[0], 3)
+    assert row_variation(ref) < 0.02, "the empty scene should be a plain background"
+    assert row_variation(img) > 0.1, f"{shot.name}: the scene region is (nearly) one flat colour"
+    changed = np.mean(np.max(np.abs(img - ref), axis=2) > 0.1)
+    assert changed > 0.01, f"{shot.name}: only {changed:.2%} of the pixels differ from the empty scene"
+    assert warm_pixels(img) > 100, f"{shot.name}: no orange joint or red force arrow is visible"
+    assert warm_pixels(ref) == 0
+
+
+def empty_scene(server, out: Path) -> Path:
+    """Screenshot of the viewer with the same background and camera, and nothing drawn."""
+    v = viz.open_viewer(server.zmq_url)
+    try:
+        v.vis[viz.ROOT].delete()
+    finally:
+        v.close()
+    return screenshot(server.web_url, out, size=SIZE)
+
+
+def animation_of(html: str) -> dict:
+    """The set_animation command among the drawing commands of a static meshcat page."""
+    import base64
+
+    import umsgpack
+
+    for blob in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html):
+        cmd = umsgpack.unpackb(base64.b64decode(blob))
+        if cmd.get("type") == "set_animation":
+            return cmd
+    raise AssertionError("the page carries no animation")
+
+
+def run_cli(*args: str) -> int:
+    return main(["run", str(PAPER), "--duration", DURATION, "--no-progress", "--no-figure", *args])
+
+
+# ------------------------------------------------------------- in a browser
+def test_live_view_draws_the_arm_in_chromium(chromium, server, tmp_path):
+    out = tmp_path / "run"
+    rc = run_cli("--out", str(out), "--viz", "--zmq-url", server.zmq_url, "--viz-rate", "30")
+    assert rc == 0
+    assert (out / "log.npz").is_file()
+    live = screenshot(server.web_url, tmp_path / "live.png", size=SIZE)
+    empty = empty_scene(server, tmp_path / "empty.png")
+    assert_drawn(live, empty)
+
+
+def test_static_html_replay_draws_the_arm_in_chromium(chromium, server, tmp_path):
+    out = tmp_path / "run"
+    assert run_cli("--out", str(out)) == 0
+    html = tmp_path / "replay.html"
+    assert main(["view", str(out), "--html", str(html)]) == 0
+    text = html.read_text()
+    assert "MeshCat.Viewer" in text and "<script src=" not in text, "the page must not load anything"
+    anim = animation_of(text)
+    assert anim["options"]["play"] is True
+    clips = {tuple(a["path"].strip("/").split("/")[-2:]): a["clip"] for a in anim["animations"]}
+    assert ("force", "shaft") in clips and ("robot", "visuals") not in clips
+    keys = [len(t["keys"]) for c in clips.values() for t in c["tracks"]]
+    assert min(keys) == max(keys) == 11  # 300 rows, every 33rd (30 frames/s), plus the last
+    shot = screenshot(str(html), tmp_path / "replay_html.png", size=SIZE)
+    empty = empty_scene(server, tmp_path / "empty.png")
+    assert_drawn(shot, empty)
+
+
+def test_replay_in_a_server_carries_an_animation(chromium, server, tmp_path):
+    out = tmp_path / "run"
+    assert run_cli("--out", str(out)) == 0
+    assert main(["view", str(out), "--zmq-url", server.zmq_url, "--fps", "20"]) == 0
+    v = viz.open_viewer(server.zmq_url)
+    try:
+        html = v.static_html()
+    finally:
+        v.close()
+    anim = animation_of(html)
+    keys = {len(t["keys"]) for a in anim["animations"] for t in a["clip"]["tracks"]}
+    assert keys == {7}  # 300 rows, every 50th (20 frames/s), plus the last
+    shot = screenshot(server.web_url, tmp_path / "replay_server.png", size=SIZE)
+    empty = empty_scene(server, tmp_path / "empty.png")
+    assert_drawn(shot, empty)
+
+
+def _strip_visuals(tmp_path: Path) -> Path:
+    xml = re.sub(r"<visual>.*?</visual>", "", TWO_LINK.read_text(), flags=re.S)
+    assert "<visual>" not in xml
+    path = tmp_path / "two_link_bare.urdf"
+    path.write_text(xml)
+    return path
+
+
+def test_urdf_without_visuals_is_drawn_as_a_skeleton_in_chromium(chromium, server, tmp_path):
+    urdf = _strip_visuals(tmp_path)
+    v = viz.open_viewer(server.zmq_url)
+    try:
+        geom = viz.load_robot_geometry(urdf, "ee")
+        assert geom.skeleton
+        q0 = np.array([np.pi / 3, -2 * np.pi / 3])
+        env_X, env_U = np.array([1.0, 0.0]), np.array([[1.0], [0.0]])
+        scene = viz.Scene(v, geom, ("x", "y"), (0, -9.8, 0), env_X, env_U, q0,
+                          desired=np.array([[1.0, 0.0], [1.0, 1.0]]), force_ref=20.0)
+        scene.draw(q0, np.array([20.0, 0.0]))
+    finally:
+        v.close()
+    shot = screenshot(server.web_url, tmp_path / "skeleton.png", size=SIZE)
+    empty = empty_scene(server, tmp_path / "empty.png")
+    assert_drawn(shot, empty)
+
+
+# ------------------------------------------------------------- robustness
+def test_server_picks_another_port_when_7000_is_taken():
+    blocker = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    try:
+        try:
+            blocker.bind(("127.0.0.1", 7000))
+            blocker.listen(1)
+        except OSError:
+            pass  # already taken by someone else: the point stands
+        s = viz.start_server()
+        try:
+            port = int(s.web_url.rsplit(":", 1)[1].split("/")[0])
+            assert port != 7000
+            page = urllib.request.urlopen(s.web_url, timeout=10).read().decode()
+            assert "MeshCat" in page
+        finally:
+            s.close()
+        assert s.process.poll() is not None  # closed means stopped
+    finally:
+        blocker.close()
+
+
+def test_two_servers_get_two_ports():
+    a = viz.start_server()
+    b = viz.start_server()
+    try:
+        assert a.web_url != b.web_url and a.zmq_url != b.zmq_url
+    finally:
+        a.close()
+        b.close()
+
+
+def test_interrupted_run_with_viewer_still_writes_its_log(server, tmp_path, monkeypatch):
+    """Ctrl-C in the middle of a meshcat request (after the send, before the reply)."""
+    import meshcat.visualizer
+
+    calls = {"n": 0}
+    original = meshcat.visualizer.ViewerWindow.send
+
+    def send(self, command):
+        calls["n"] += 1
+        if calls["n"] == 120:  # well into the run: the scene takes fewer requests
+            data = command.lower()
+            self.zmq_socket.send_multipart([data["type"].encode(), data["path"].encode(), b"\x80"])
+            raise KeyboardInterrupt
+        return original(self, command)
+
+    monkeypatch.setattr(meshcat.visualizer.ViewerWindow, "send", send)
+    out = tmp_path / "run"
+    rc = run_cli("--out", str(out), "--viz", "--zmq-url", server.zmq_url, "--viz-rate", "100")
+    assert calls["n"] >= 120
+    assert rc == 130
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["interrupted"] is True
+    with np.load(out / "log.npz") as log:
+        t, q = log["t"], log["q"]
+    assert 0 < len(t) < int(float(DURATION) / 1e-3)
+    assert len(q) == len(t) and np.all(np.isfinite(q))
+
+
+def test_no_meshcat_import_without_viz(tmp_path):
+    code = ("import sys; from hpf_pin.cli import main; "
+            f"rc = main(['run', {str(PAPER)!r}, '--duration', '0.02', '--out', {str(tmp_path / 'r')!r}, "
+            "'--no-progress', '--no-figure']); "
+            "print('RC', rc, 'MESHCAT', 'meshcat' in sys.modules, 'PINVIZ', 'pinocchio.visualize' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert "RC 0 MESHCAT False PINVIZ False" in out.stdout, out.stdout + out.stderr
+
+
+def test_cli_errors_are_one_line(tmp_path, capsys):
+    assert main(["view", str(tmp_path / "nothing")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a saved run" in err[0]
+    assert run_cli("--viz", "--zmq-url", "tcp://127.0.0.1:1", "--out", str(tmp_path / "r")) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no meshcat server answers" in err[0]
+    for bad in (["--viz-rate", "30"], ["--viz", "--viz-rate", "0"], ["--viz", "--viz-rate", "x"]):
+        with pytest.raises(SystemExit) as exc:
+            run_cli(*bad)
+        assert exc.value.code == 2
+
+
+# ---------------------------------------------------------- without a browser
+class _CountingScene:
+    def __init__(self):
+        self.rows = []
+
+    def draw(self, q, F_e, X_d=None):
+        self.rows.append(q[0])
+        return np.zeros(3)
+
+    def add_trace_point(self, p):
+        pass
+
+
+def test_live_view_draws_only_every_stride_th_period():
+    scene = _CountingScene()
+    view = viz.LiveView(scene, dt=1e-3, fps=30.0, realtime=False)
+    assert view.stride == 33
+    log = {"q": np.arange(1000.0)[:, None], "F_e": np.zeros((1000, 2)), "X_d": np.zeros((1000, 2))}
+    for k in range(1000):
+        view(k, log)
+    assert scene.rows == list(np.arange(0.0, 1000.0, 33.0))
+    assert view.frames == len(scene.rows)
+
+    class Result:
+        steps, arrays = 1000, log
+
+    view.finish(Result)
+    assert scene.rows[-1] == 999.0 and view.frames == len(scene.rows)
+    with pytest.raises(Exception):
+        viz.LiveView(scene, dt=1e-3, fps=0.0)
+
+
+def test_live_view_survives_a_viewer_that_stops_answering(capsys):
+    class Broken(_CountingScene):
+        def draw(self, q, F_e, X_d=None):
+            raise RuntimeError("gone")
+
+    view = viz.LiveView(Broken(), dt=1e-3, fps=100.0, realtime=False)
+    log = {"q": np.zeros((50, 2)), "F_e": np.zeros((50, 2)), "X_d": np.zeros((50, 2))}
+    for k in range(50):
+        view(k, log)
+    assert view.broken and view.frames == 0
+    assert capsys.readouterr().err.count("viewer stopped drawing") == 1
+
+
+def test_skeleton_puts_spheres_at_joints_and_cylinders_between_them(tmp_path):
+    geom = viz.load_robot_geometry(_strip_visuals(tmp_path), "ee")
+    model, gm = geom.model, geom.visual_model
+    data, gdata = model.createData(), pin.GeometryData(gm)
+    q = np.array([0.4, -1.1])
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    pin.updateGeometryPlacements(model, data, gm, gdata)
+    placed = {g.name: (g, gdata.oMg[i]) for i, g in enumerate(gm.geometryObjects)}
+    for j in (1, 2):
+        g, M = placed[f"joint_{model.names[j]}"]
+        assert type(g.geometry).__name__ == "Sphere"
+        assert np.allclose(M.translation, data.oMi[j].translation)
+    ee = data.oMf[geom.ee_frame_id].translation
+    assert np.allclose(placed["frame_ee"][1].translation, ee)
+    # the cylinder of link 2 spans joint2 -> ee: centred between them, its axis along them
+    g, M = placed["link_to_ee"]
+    a, b = data.oMi[2].translation, ee
+    assert type(g.geometry).__name__ == "Cylinder"
+    assert np.isclose(2 * g.geometry.halfLength, np.linalg.norm(b - a))
+    assert np.allclose(M.translation, 0.5 * (a + b))
+    assert np.allclose(M.rotation[:, 2], (b - a) / np.linalg.norm(b - a))
+
+
+def test_example_robot_data_meshes_resolve():
+    import importlib.metadata as md
+
+    dist = md.distribution("example-robot-data")
+    rel = next(f for f in dist.files if str(f).endswith("ur_description/urdf/ur5_robot.urdf"))
+    geom = viz.load_robot_geometry(Path(dist.locate_file(rel)), "tool0")
+    assert not geom.skeleton, geom.note
+    assert geom.visual_model.ngeoms > 0
+    assert all(Path(g.meshPath).is_file() for g in geom.visual_model.geometryObjects if g.meshPath)
+
+
+def test_up_rotation_and_task_points():
+    for g in ([0, -9.8, 0], [0, 0, -9.81], [3.0, 1.0, -2.0], [0, 0, 9.81]):
+        R = viz._up_rotation(g)
+        assert np.allclose(R @ (-np.asarray(g) / np.linalg.norm(g)), [0, 0, 1])
+        assert np.allclose(R.T @ R, np.eye(3))
+    V, F = viz._tube(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 0]], float), 0.1, sides=6)
+    assert V.shape == (18, 3) and F.shape == (24, 3) and F.max() == 17
+    assert viz._tube(np.zeros((3, 3)), 0.1) is None
+
+
+def test_desired_path_of_the_preset_follows_the_wall():
+    cfg = load_config(PAPER, {"simulation.duration": 1.0})
+    sim = build_scenario(cfg)
+    X = viz.desired_path(sim.refs, 1.0, points=11)
+    assert X.shape == (11, 2)
+    assert np.allclose(X[:, 0], 1.0)  # the wall at x = 1 m
+    assert np.allclose(X[:, 1], 1.5 * (1 - np.exp(-np.linspace(0, 1, 11))))
+    assert np.isclose(viz.force_reference(sim.refs, 2.0), 24.0, atol=0.1)
