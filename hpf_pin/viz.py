@@ -105,7 +105,7 @@ class MeshcatServer:
 def start_server(host: str = "127.0.0.1", timeout: float = 30.0) -> MeshcatServer:
     """Start a meshcat server on ``host``: web page on the first free port from 7000,
     ZeroMQ commands on the first free port from 6000. ``timeout`` in s."""
-    cmd = [sys.executable, "-u", "-m", "hpf_pin.meshcat_server", "--host", host]
+    cmd = [sys.executable, "-u", "-m", "hpf_pin.meshcat_server", "--host", host, "--parent-pid", str(os.getpid())]
     # its own session, so that Ctrl-C in the terminal stops the run, not the viewer
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, start_new_session=True)
     urls: dict[str, str] = {}

@@ -355,3 +355,33 @@ def test_desired_path_of_the_preset_follows_the_wall():
     assert np.allclose(X[:, 0], 1.0)  # the wall at x = 1 m
     assert np.allclose(X[:, 1], 1.5 * (1 - np.exp(-np.linspace(0, 1, 11))))
     assert np.isclose(viz.force_reference(sim.refs, 2.0), 24.0, atol=0.1)
+
+
+def _running(pid: int) -> bool:
+    """True while process ``pid`` exists and is not a zombie."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+
+
+def test_server_stops_when_its_parent_is_killed():
+    import os
+    import signal
+    import time
+
+    code = ("import time; from hpf_pin.viz import start_server; s = start_server(); "
+            "print(s.process.pid, flush=True); time.sleep(60)")
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        pid = int(parent.stdout.readline())
+        assert _running(pid)
+    finally:
+        parent.send_signal(signal.SIGKILL)  # no atexit, no cleanup
+        parent.wait()
+    deadline = time.monotonic() + 10
+    while _running(pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    if _running(pid):
+        os.kill(pid, signal.SIGKILL)
+        pytest.fail("the meshcat server outlived its parent")
