@@ -417,6 +417,9 @@ class Scene:
             self.robot.loadViewerModel(rootNodeName="robot")
         self.robot.display(q0)
 
+        desired = np.asarray(desired, dtype=float).reshape(-1, len(self.rows))
+        self.desired_world = self.to_world(desired[np.all(np.isfinite(desired), axis=1)])
+
         # the contact surface: a plane when one force direction is controlled
         r = 0.012 * self.reach  # arrow shaft radius [m]
         X_e3 = self.to_world(np.asarray(X_e, dtype=float)[None, :])[0]
@@ -425,13 +428,16 @@ class Scene:
             n = np.zeros(3)
             n[self.rows] = U_s[:, 0]
             n /= np.linalg.norm(n)
-            centre = self.base - n * float(n @ (self.base - X_e3))  # the tool's start, on the plane
-            thick = 0.02 * self.reach
             R = self._surface_axes(n)
-            width = [1.5 * self.reach, 1.5 * self.reach]
-            missing = [i for i in range(3) if i not in self.rows]
-            if len(missing) == 1:  # a planar task: a narrow wall across the arm's plane
+            # centred on where the tool starts and is asked to go, projected on the plane
+            pts = np.vstack([self.base[None, :], self.desired_world])
+            pts = pts - np.outer((pts - X_e3) @ n, n)
+            lo, hi = (pts @ R[:, :2]).min(axis=0), (pts @ R[:, :2]).max(axis=0)
+            centre = pts[0] + R[:, :2] @ (0.5 * (lo + hi) - R[:, :2].T @ pts[0])
+            width = list(np.maximum(1.5 * self.reach, 1.3 * (hi - lo)))
+            if len([i for i in range(3) if i not in self.rows]) == 1:  # planar task: a narrow wall
                 width[1] = 0.4 * self.reach
+            thick = 0.02 * self.reach
             self.root["surface"].set_object(
                 mg.Box([width[0], width[1], thick]),
                 mg.MeshLambertMaterial(color=_SURFACE_COLOR, opacity=0.45, transparent=True))
@@ -449,8 +455,6 @@ class Scene:
         self._force_visible = True
 
         # the desired path and the target on it
-        desired = np.asarray(desired, dtype=float)
-        self.desired_world = self.to_world(desired[np.all(np.isfinite(desired), axis=1)])
         if len(self.desired_world) >= 2:
             self._line("desired", self.desired_world, _DESIRED_COLOR)
         self.root["target"].set_object(mg.Sphere(1.5 * r), mg.MeshLambertMaterial(color=_DESIRED_COLOR))
@@ -532,7 +536,7 @@ class Scene:
         else:
             d = np.array([1.0, -1.2, 0.7])
             d /= np.linalg.norm(d)
-        offset = d * 1.35 * extent
+        offset = d * 1.2 * extent
         shift = _homogeneous(np.eye(3), -centre)
         self.root.set_transform(shift @ _homogeneous(self.R_up, np.zeros(3)))
         vis = self.viewer.vis
