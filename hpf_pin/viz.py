@@ -750,7 +750,7 @@ def replay(viewer: Viewer, run_dir: str | Path, fps: float = DEFAULT_FPS) -> Sce
     stride = max(1, int(round(1.0 / (fps * dt))))
     idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
     F_d = a.get("F_d")
-    force_ref = float(np.nanmax(np.abs(F_d))) if F_d is not None and F_d.size else 1.0
+    force_ref = float(np.nanmax(np.abs(F_d))) if F_d is not None and np.any(np.isfinite(F_d)) else 1.0
     scene = build_scene(viewer, cfg, a["X_d"], force_ref)
     scene.draw(a["q"][0], a["F_e"][0], a["X_d"][0])
     scene.root["force"].set_property("visible", True)  # the animation scales it instead
