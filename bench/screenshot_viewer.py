@@ -25,6 +25,8 @@ def main(argv=None) -> int:
     p.add_argument("out")
     p.add_argument("--duration", type=float, default=None, help="override simulation.duration [s]")
     p.add_argument("--size", default="1000x700", help="WIDTHxHEIGHT [px]")
+    p.add_argument("--budget", type=int, default=8000,
+                   help="Chromium's virtual-time budget [ms]; arms with meshes need more")
     args = p.parse_args(argv)
     w, h = (int(x) for x in args.size.lower().split("x"))
     server = start_server()
@@ -37,7 +39,7 @@ def main(argv=None) -> int:
             rc = hpf_pin(cmd)
             if rc not in (0, 1):
                 return rc
-        screenshot(server.web_url, args.out, size=(w, h))
+        screenshot(server.web_url, args.out, size=(w, h), budget_ms=args.budget)
     finally:
         server.close()
     print(f"wrote {args.out}")

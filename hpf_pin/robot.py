@@ -250,8 +250,9 @@ class RobotModel:
                 raise DimensionError(f"expected a vector of {self.n} joint values, got shape {np.shape(a)}")
 
 
-def _select_joints(model: pin.Model, joints: Optional[Sequence[str]], locked: dict[str, float]) -> pin.Model:
-    """The model reduced to ``joints`` (all others locked), or the model itself."""
+def lock_plan(model: pin.Model, joints: Optional[Sequence[str]], locked: dict[str, float]):
+    """(ids of the joints to lock, reference configuration) for ``pin.buildReducedModel``,
+    or None when every joint stays actuated. Names are checked against the model."""
     names = [model.names[i] for i in range(1, model.njoints)]
     for name in locked:
         if name not in names:
@@ -259,7 +260,7 @@ def _select_joints(model: pin.Model, joints: Optional[Sequence[str]], locked: di
     if joints is None:
         if locked:
             raise ModelError("robot.locked needs robot.joints: list the actuated joints, the rest are locked")
-        return model
+        return None
     joints = list(joints)
     for name in joints:
         if name not in names:
@@ -276,13 +277,13 @@ def _select_joints(model: pin.Model, joints: Optional[Sequence[str]], locked: di
         if jm.nq != 1:
             raise ModelError(f"robot.locked: joint {name!r} has {jm.nq} coordinates; only 1-DOF joints can be set")
         q_ref[jm.idx_q] = float(value)
-    if not lock_ids:
-        return model
-    reduced = pin.buildReducedModel(model, lock_ids, q_ref)
-    order = [reduced.names[i] for i in range(1, reduced.njoints)]
-    if order != [nm for nm in names if nm in joints]:  # pragma: no cover - Pinocchio keeps the order
-        raise ModelError(f"robot.joints: reduced model has joints {order}")
-    return reduced
+    return (lock_ids, q_ref) if lock_ids else None
+
+
+def _select_joints(model: pin.Model, joints: Optional[Sequence[str]], locked: dict[str, float]) -> pin.Model:
+    """The model reduced to ``joints`` (all others locked), or the model itself."""
+    plan = lock_plan(model, joints, locked)
+    return model if plan is None else pin.buildReducedModel(model, *plan)
 
 
 def _check_serial_fixed_base(model: pin.Model) -> None:

@@ -219,24 +219,11 @@ def open_viewer(zmq_url: Optional[str] = None) -> Viewer:
 # ------------------------------------------------------------ robot geometry
 def package_dirs(urdf_path: str | Path) -> list[str]:
     """Folders where ``package://`` mesh URIs of a URDF may resolve: the URDF's
-    ancestors, and example-robot-data's ``share`` folder when it is installed."""
-    urdf_path = Path(urdf_path).resolve()
-    dirs = [str(p) for p in urdf_path.parents]
-    try:
-        import importlib.metadata as md
+    ancestors, and example-robot-data's folders when it is installed."""
+    from .descriptions import package_dirs_for
 
-        dist = md.distribution("example-robot-data")
-        for f in dist.files or ():
-            parts = Path(str(f)).parts
-            if "example-robot-data" in parts and parts[-1].endswith(".urdf"):
-                i = parts.index("example-robot-data")
-                share = Path(dist.locate_file(Path(*parts[:i]))).resolve()
-                if str(share) not in dirs:
-                    dirs.append(str(share))
-                break
-    except Exception:  # not installed, or no file list: nothing to add
-        pass
-    return dirs
+    dirs = [str(p) for p in Path(urdf_path).resolve().parents]
+    return dirs + [d for d in package_dirs_for(urdf_path) if d not in dirs]
 
 
 @dataclass
@@ -288,10 +275,14 @@ def skeleton_geometry(model: pin.Model, ee_frame_id: int, radius: Optional[float
     return gm
 
 
-def load_robot_geometry(urdf_path: str | Path, ee_frame: str) -> RobotGeometry:
+def load_robot_geometry(urdf_path: str | Path, ee_frame: str, joints: Optional[Sequence[str]] = None,
+                        locked: Optional[dict] = None) -> RobotGeometry:
     """The arm's model and visual geometry from a URDF file; meshes resolve through
-    :func:`package_dirs`. Without visual geometry (or with meshes that cannot be found)
-    the arm is drawn as a skeleton (:func:`skeleton_geometry`)."""
+    :func:`package_dirs`. ``joints`` and ``locked`` select the actuated joints as the
+    config's ``robot`` section does. Without visual geometry (or with meshes that cannot
+    be found) the arm is drawn as a skeleton (:func:`skeleton_geometry`)."""
+    from .robot import lock_plan
+
     urdf_path = Path(urdf_path)
     if not urdf_path.is_file():
         raise ViewerError(f"URDF file {str(urdf_path)!r} does not exist")
@@ -301,7 +292,7 @@ def load_robot_geometry(urdf_path: str | Path, ee_frame: str) -> RobotGeometry:
         raise ViewerError(f"URDF {str(urdf_path)!r} does not parse: {str(exc).strip().splitlines()[:1]}") from None
     if not model.existFrame(ee_frame):
         raise ViewerError(f'frame "{ee_frame}" is not a frame of {urdf_path.name}')
-    fid = model.getFrameId(ee_frame)
+    plan = lock_plan(model, joints, dict(locked or {}))
     note = ""
     try:
         visual = pin.buildGeomFromUrdf(model, str(urdf_path), pin.GeometryType.VISUAL,
@@ -309,6 +300,12 @@ def load_robot_geometry(urdf_path: str | Path, ee_frame: str) -> RobotGeometry:
     except Exception as exc:  # typically a mesh file that is not found
         visual = None
         note = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    if plan is not None:
+        if visual is not None:
+            model, visual = pin.buildReducedModel(model, visual, *plan)
+        else:
+            model = pin.buildReducedModel(model, *plan)
+    fid = model.getFrameId(ee_frame)
     if visual is not None and visual.ngeoms > 0:
         return RobotGeometry(model, visual, fid, False)
     return RobotGeometry(model, skeleton_geometry(model, fid), fid, True, note or "the URDF has no visual geometry")
@@ -481,7 +478,7 @@ class Scene:
     def to_world(self, X: np.ndarray) -> np.ndarray:
         """Task points (k, m) [m] as world points (k, 3) [m]."""
         P = np.tile(self.base, (len(X), 1))
-        P[:, self.rows] = X
+        P[:, self.rows] = X[:, : len(self.rows)]
         return P
 
     def ee_position(self, q: np.ndarray) -> np.ndarray:
@@ -502,7 +499,7 @@ class Scene:
     def _arrow(self, tip: np.ndarray, F_e: np.ndarray):
         """(shaft position, shaft scale, head position, head scale, rotation) of the force arrow."""
         F = np.zeros(3)
-        F[self.rows] = F_e
+        F[self.rows] = F_e[: len(self.rows)]
         L = self.force_scale * float(np.linalg.norm(F))
         if not np.isfinite(L) or L < 1e-4 * self.reach:
             return None
@@ -628,13 +625,18 @@ def build_scene(viewer: Viewer, cfg, desired: np.ndarray, force_ref: float) -> S
     from .scenario import build_environment
     from .schema import as_vector
 
-    geometry = load_robot_geometry(cfg.urdf_path(), cfg.robot.ee_frame)
+    rc = cfg.robot
+    geometry = load_robot_geometry(cfg.urdf_path(), rc.ee_frame, rc.joints, rc.locked)
     if geometry.skeleton:
         print(f"hpf-pin: viewer: drawing the arm as spheres and cylinders ({geometry.note})", file=sys.stderr)
-    m = len(cfg.robot.task_axes)
-    env = build_environment(cfg, m)
-    q0 = as_vector(cfg.robot.q0, geometry.model.nq, "robot.q0")
-    return Scene(viewer, geometry, cfg.robot.task_axes, cfg.robot.gravity, env.X_e, env.U_s, q0, desired, force_ref)
+    # a pose task's first three coordinates are the tool position; the viewer shows those
+    axes = ["x", "y", "z"] if rc.task == "pose" else rc.task_axes
+    env = build_environment(cfg, 6 if rc.task == "pose" else len(axes))
+    k = len(axes)
+    q0 = as_vector(rc.q0, geometry.model.nq, "robot.q0")
+    desired = np.asarray(desired, dtype=float)
+    desired = desired.reshape(len(desired), -1)[:, :k] if desired.size else desired
+    return Scene(viewer, geometry, axes, rc.gravity, env.X_e[:k], env.U_s[:k], q0, desired, force_ref)
 
 
 # ------------------------------------------------------------------ live view
