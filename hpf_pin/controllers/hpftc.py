@@ -11,7 +11,8 @@ Eqs. (40), (43), (46), (51), (56) and (57), with the ERRATA's signs:
 -D_c1 of Eq. (46) is written here as M0 ddq_r + C0(q, v^) dq_r + G0 with the reference
 velocity dq_r = J+ [K+ (dF_d - K_fp e_F) + K- (dX_d - K_pp e_X)] + J- dx_d and its
 acceleration ddq_r = J+ [K+ (ddF_d - K_fp e^_F2) + K- (ddX_d - K_pp e^_X2)] + J- ddx_d,
-so that s^ = v^ - dq_r. J+ is a (damped) pseudo-inverse and J- = I - J+ J.
+so that s^ = v^ - dq_r (computed in :mod:`.hybrid`, shared with every baseline).
+J+ is a (damped) pseudo-inverse and J- = I - J+ J.
 
 Options beyond the paper: a boundary layer sat(s^/phi) for sgn (ERRATA 16), a damped
 J+, and ``jdot_feedforward``, which adds -J+ dJ v^ to ddq_r (Eq. 34's -J+ dJ dq term,
@@ -25,80 +26,48 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..linalg import damped_pinv
 from ..rbf import RBFConfig, build_rbf
 from ..robot import ModelTerms
 from ..robust import RobustConfig, switch
-from ..schema import Gain, Num, Strict, as_vector
-from .base import Controller, ControllerContext, Reference
+from ..schema import Gain, Num, as_vector
+from .base import ControllerContext, Reference
+from .hybrid import HybridController, HybridGains, SlidingTerms
 
 __all__ = ["HPFTCConfig", "HPFTC"]
 
 
-class HPFTCConfig(Strict):
-    """Gains of the HPFTC; defaults are the paper's Sect. 5.1."""
+class HPFTCConfig(HybridGains):
+    """Gains of the HPFTC; defaults are the paper's Sect. 5.1 (K_pp, K_fp, K_d: see HybridGains)."""
 
     type: Literal["hpftc"] = "hpftc"
-    K_pp: Gain = 25.0  # position error gain [1/s]
-    K_fp: Gain = 100.0  # force error gain [1/s]
-    K_d: Gain = 200.0  # damping on s^ [N m s/rad]
     gamma: Num = Field(5.0, ge=0)  # Gamma_c^-1 (the paper's Gamma = 0.2 I)
     rho: Gain = 50.0  # rho_c [N m]
     robust: RobustConfig = RobustConfig()
     rbf: RBFConfig = RBFConfig()
-    damping: Num = Field(0.0, ge=0)  # damped least squares for J+ [m]
-    jdot_feedforward: bool = False
 
 
-class HPFTC(Controller):
+class HPFTC(HybridController):
     """State: the weights W^_c (N x n)."""
 
     name = "hpftc"
 
-    def __init__(self, cfg: HPFTCConfig, ctx: ControllerContext):
-        robot, env = ctx.nominal, ctx.env
-        n, m, s = robot.n, env.m, env.s
-        self.cfg = cfg
-        self.dt = ctx.dt
-        self.K_pp = as_vector(cfg.K_pp, m, "controller.K_pp")
-        self.K_fp = as_vector(cfg.K_fp, s, "controller.K_fp")
-        self.K_d = as_vector(cfg.K_d, n, "controller.K_d")
-        self.rho = as_vector(cfg.rho, n, "controller.rho")
+    def _init(self, cfg: HPFTCConfig, ctx: ControllerContext) -> None:
+        robot = ctx.nominal
+        self.rho = as_vector(cfg.rho, self.n, "controller.rho")
         self.gamma = float(cfg.gamma)
-        self.K_plus, self.K_minus, self.K = env.K_plus, env.K_minus, env.K
         self.net = build_rbf(cfg.rbf, robot.model.lowerPositionLimit, robot.model.upperPositionLimit,
                              "controller.rbf")
-        self.I_n = np.eye(n)
-        self._xin = np.zeros(2 * n)
-        self.n = n
-        self.reset()
 
     def reset(self) -> None:
         self.W = np.zeros((self.net.N, self.n))
         self.s_hat = np.zeros(self.n)
 
-    def step(self, t, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference):
-        M, C, G, X, J, dJ = terms
-        Kp, Km = self.K_plus, self.K_minus
-        Jp = damped_pinv(J, self.cfg.damping)  # J+ (n, m)
-        Jm = self.I_n - Jp @ J  # J- (n, n)
-        X2 = J @ v_hat  # X^_2 [m/s]
-        e_F = F - ref.F_d  # e_F1 [N]
-        e_X = X - ref.X_d  # e_X1 [m]
-        e_F2 = self.K @ X2 - ref.dF_d  # e^_F2 [N/s]
-        e_X2 = X2 - ref.dX_d  # e^_X2 [m/s]
-        s_hat = Jp @ (Kp @ (e_F2 + self.K_fp * e_F) + Km @ (e_X2 + self.K_pp * e_X)) + Jm @ (v_hat - ref.dx_d)
-        dq_r = Jp @ (Kp @ (ref.dF_d - self.K_fp * e_F) + Km @ (ref.dX_d - self.K_pp * e_X)) + Jm @ ref.dx_d
-        ddq_r = Jp @ (Kp @ (ref.ddF_d - self.K_fp * e_F2) + Km @ (ref.ddX_d - self.K_pp * e_X2)) + Jm @ ref.ddx_d
-        if self.cfg.jdot_feedforward:
-            ddq_r = ddq_r - Jp @ (dJ @ v_hat)
-        xin = self._xin
-        xin[: self.n] = q
-        xin[self.n:] = v_hat
-        xi = self.net.features(xin)
+    def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
+        M, C, G = terms.M, terms.C, terms.G
+        s_hat = sl.s_hat
+        xi = self.net.features(self.net_input(q, v_hat))
         v_c = -self.rho * switch(s_hat, self.cfg.robust)
-        tau = M @ ddq_r + C @ dq_r + G - self.K_d * s_hat + tau_e + xi @ self.W + v_c
+        tau = M @ sl.ddq_r + C @ sl.dq_r + G - self.K_d * s_hat + tau_e + xi @ self.W + v_c
         if self.gamma:
             self.W -= (self.dt * self.gamma) * np.outer(xi, s_hat)
-        self.s_hat = s_hat
         return tau

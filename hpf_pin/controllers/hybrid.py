@@ -1,0 +1,149 @@
+"""What every controller on the s^ convention shares: the hybrid reference velocity.
+
+With the K split of the environment (I = K+ K + K-) and the Jacobian split
+(I = J+ J + J-), the reference joint velocity and acceleration are
+
+    dq_r  = J+ [K+ (dF_d - K_fp e_F) + K- (dX_d - K_pp e_X)] + J- dx_d
+    ddq_r = J+ [K+ (ddF_d - K_fp e^_F2) + K- (ddX_d - K_pp e^_X2)] + J- ddx_d  [- J+ dJ v^]
+
+and the sliding variable of Eq. (40) is
+
+    s^ = J+ (K+ E^_F + K- E^_X) + J- e^_x2 = v^ - dq_r,
+    E^_F = e^_F2 + K_fp e_F,   E^_X = e^_X2 + K_pp e_X                        (43)
+
+with e_F = F - F_d, e_X = X - X_d, e^_F2 = K J v^ - dF_d and e^_X2 = J v^ - dX_d.
+So s^ > 0 means "faster than the reference", and -K_d s^ is a damping term: every
+dissipative term of every controller here opposes s^.
+
+The bracketed -J+ dJ v^ is optional (``jdot_feedforward``, Eq. 34), as in HPFTC.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from pydantic import Field
+
+from ..errors import ConfigError
+from ..linalg import damped_pinv
+from ..robot import ModelTerms
+from ..schema import Gain, Num, Strict, as_vector
+from .base import Controller, ControllerContext, Reference
+
+__all__ = ["HybridGains", "HybridReference", "SlidingTerms", "HybridController", "positive_vector"]
+
+
+class HybridGains(Strict):
+    """The gains every sliding-variable controller shares; defaults are the paper's Sect. 5.1."""
+
+    type: str  # each controller narrows this to its own Literal
+    K_pp: Gain = 25.0  # position error gain [1/s]
+    K_fp: Gain = 100.0  # force error gain [1/s]
+    K_d: Gain = 200.0  # damping on s^ [N m s/rad] (K_v in the baselines' laws)
+    damping: Num = Field(0.0, ge=0)  # damped least squares for J+ [m]
+    jdot_feedforward: bool = False  # add -J+ dJ v^ to ddq_r
+
+
+class SlidingTerms(NamedTuple):
+    """The reference velocity, its acceleration, s^ and the errors they come from."""
+
+    Jp: np.ndarray  # J+ (n, m)
+    Jm: np.ndarray  # J- = I - J+ J (n, n)
+    X2: np.ndarray  # X^_2 = J v^ [m/s]
+    e_F: np.ndarray  # F - F_d [N]
+    e_X: np.ndarray  # X - X_d [m]
+    e_F2: np.ndarray  # e^_F2 = K X^_2 - dF_d [N/s]
+    e_X2: np.ndarray  # e^_X2 = X^_2 - dX_d [m/s]
+    dq_r: np.ndarray  # [rad/s]
+    ddq_r: np.ndarray  # [rad/s^2]
+    s_hat: np.ndarray  # v^ - dq_r [rad/s]
+
+
+def positive_vector(value, size: int, field: str) -> np.ndarray:
+    """``as_vector`` that also requires every component > 0."""
+    a = as_vector(value, size, field)
+    if not np.all(a > 0.0):
+        raise ConfigError(f"{field}: must be > 0, got {a.tolist()}")
+    return a
+
+
+class HybridReference:
+    """dq_r, ddq_r and s^ of one period, for gains K_pp (m,) and K_fp (s,)."""
+
+    def __init__(self, ctx: ControllerContext, K_pp: np.ndarray, K_fp: np.ndarray, damping: float = 0.0,
+                 jdot_feedforward: bool = False):
+        env = ctx.env
+        self.K, self.K_plus, self.K_minus = env.K, env.K_plus, env.K_minus
+        self.K_pp, self.K_fp = K_pp, K_fp
+        self.damping = float(damping)
+        self.jdot_feedforward = bool(jdot_feedforward)
+        self.I_n = np.eye(ctx.nominal.n)
+
+    def __call__(self, v_hat: np.ndarray, F: np.ndarray, terms: ModelTerms, ref: Reference) -> SlidingTerms:
+        X, J, dJ = terms.X, terms.J, terms.dJ
+        Kp, Km = self.K_plus, self.K_minus
+        Jp = damped_pinv(J, self.damping)  # J+ (n, m)
+        Jm = self.I_n - Jp @ J  # J- (n, n)
+        X2 = J @ v_hat  # X^_2 [m/s]
+        e_F = F - ref.F_d  # e_F1 [N]
+        e_X = X - ref.X_d  # e_X1 [m]
+        e_F2 = self.K @ X2 - ref.dF_d  # e^_F2 [N/s]
+        e_X2 = X2 - ref.dX_d  # e^_X2 [m/s]
+        s_hat = Jp @ (Kp @ (e_F2 + self.K_fp * e_F) + Km @ (e_X2 + self.K_pp * e_X)) + Jm @ (v_hat - ref.dx_d)
+        dq_r = Jp @ (Kp @ (ref.dF_d - self.K_fp * e_F) + Km @ (ref.dX_d - self.K_pp * e_X)) + Jm @ ref.dx_d
+        ddq_r = Jp @ (Kp @ (ref.ddF_d - self.K_fp * e_F2) + Km @ (ref.ddX_d - self.K_pp * e_X2)) + Jm @ ref.ddx_d
+        if self.jdot_feedforward:
+            ddq_r = ddq_r - Jp @ (dJ @ v_hat)
+        return SlidingTerms(Jp, Jm, X2, e_F, e_X, e_F2, e_X2, dq_r, ddq_r, s_hat)
+
+
+class HybridController(Controller):
+    """Base of the sliding-variable baselines: gains, the reference and the nominal feed-forward.
+
+    Subclasses set ``name`` and implement ``_init`` (their own gains and state),
+    ``reset`` and ``_torque(q, v_hat, F, tau_e, terms, ref, sl)``.
+    """
+
+    def __init__(self, cfg, ctx: ControllerContext):
+        robot, env = ctx.nominal, ctx.env
+        self.n, self.m, self.s = robot.n, env.m, env.s
+        self.cfg = cfg
+        self.dt = ctx.dt
+        self.env = env
+        self.K_pp = positive_vector(cfg.K_pp, self.m, "controller.K_pp")
+        self.K_fp = positive_vector(cfg.K_fp, self.s, "controller.K_fp")
+        self.K_d = positive_vector(cfg.K_d, self.n, "controller.K_d")
+        self.reference = HybridReference(ctx, self.K_pp, self.K_fp, cfg.damping, cfg.jdot_feedforward)
+        self.U_s = env.U_s  # (m, s) force directions: force coordinates -> task wrench
+        self._xin = np.zeros(2 * self.n)
+        self._init(cfg, ctx)
+        self.reset()
+
+    def _init(self, cfg, ctx: ControllerContext) -> None:
+        """Parse the method's own gains (called before ``reset``)."""
+
+    def net_input(self, q: np.ndarray, v_hat: np.ndarray) -> np.ndarray:
+        """The network input (q, v^), a reused buffer."""
+        xin = self._xin
+        xin[: self.n] = q
+        xin[self.n:] = v_hat
+        return xin
+
+    @staticmethod
+    def nominal_feedforward(terms: ModelTerms, sl: SlidingTerms) -> np.ndarray:
+        """M0 ddq_r + C0(q, v^) dq_r + G0 [N m]: the nominal part of the approximated dynamics."""
+        return terms.M @ sl.ddq_r + terms.C @ sl.dq_r + terms.G
+
+    def force_term(self, J: np.ndarray, F: np.ndarray, F_d: np.ndarray, K_f: np.ndarray) -> np.ndarray:
+        """J^T (lambda_d + K_f lambda~) [N m], lambda~ = F_d - F, mapped through the force directions."""
+        return J.T @ (self.U_s @ (F_d + K_f * (F_d - F)))
+
+    def step(self, t, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference):
+        sl = self.reference(v_hat, F, terms, ref)
+        tau = self._torque(q, v_hat, F, tau_e, terms, ref, sl)
+        self.s_hat = sl.s_hat
+        return tau
+
+    def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms) -> np.ndarray:
+        raise NotImplementedError
