@@ -1,4 +1,8 @@
-"""The ``hpf-pin`` command line: ``hpf-pin run [CONFIG] [--out DIR] [--duration S]``.
+"""The ``hpf-pin`` command line.
+
+    hpf-pin run [CONFIG] [--out DIR] [--duration S]
+    hpf-pin compare CONFIG [--out DIR] [--duration S] [--workers N]
+
 
 Errors become one line on stderr and a non-zero exit (2 for bad input, 1 for a run
 that diverged); whatever was computed before is written first.
@@ -75,6 +79,26 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_compare(args) -> int:
+    from .compare import run_comparison
+    from .config import load_comparison
+
+    overrides = {"simulation.duration": args.duration} if args.duration is not None else None
+    cmp = load_comparison(args.config, overrides)
+    out = Path(args.out) if args.out else Path("runs") / cmp.name
+    names = ", ".join(c.name for c in cmp.scenarios)
+    print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) with {args.workers} workers",
+          file=sys.stderr)
+    entries = run_comparison(cmp, out, workers=args.workers)
+    print((out / "comparison.md").read_text())
+    print(f"wrote {out}/comparison.json, {out}/comparison.md, {out}/figure.png and {out}/<run>/log.npz")
+    diverged = [e["name"] for e in entries if e.get("diverged")]
+    if diverged:
+        print(f"hpf-pin: error: runs diverged: {', '.join(diverged)}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hpf-pin", description="Observer-based hybrid position/force control on URDF arms")
     sub = p.add_subparsers(dest="command", required=True)
@@ -85,6 +109,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-figure", action="store_true", help="skip figure.png")
     r.set_defaults(func=_cmd_run)
+    c = sub.add_parser("compare", help="run several methods on one scenario and compare them")
+    c.add_argument("config", help="comparison YAML (a scenario plus runs:), e.g. configs/paper_case1.yaml")
+    c.add_argument("--out", help="output folder (default: runs/<name>)")
+    c.add_argument("--duration", type=float, help="override simulation.duration [s] of every run")
+    c.add_argument("--workers", type=int, default=2, help="parallel processes (default: 2)")
+    c.set_defaults(func=_cmd_compare)
     return p
 
 

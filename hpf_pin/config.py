@@ -8,6 +8,7 @@ the scenario is built (:mod:`hpf_pin.scenario`), again naming the field.
 from __future__ import annotations
 
 from pathlib import Path
+import re
 from typing import Annotated, Literal, Optional, Union
 
 import yaml
@@ -21,8 +22,12 @@ from .schema import Gain, Num, Strict, Vec
 
 __all__ = [
     "ScenarioConfig",
+    "ComparisonConfig",
+    "RunSpec",
     "load_config",
     "parse_config",
+    "load_comparison",
+    "parse_comparison",
     "PRESETS",
     "preset_path",
     "TrajectorySpec",
@@ -211,6 +216,9 @@ def parse_config(data: dict, base_dir: str | Path = ".", source: str = "config")
     """Validate a config mapping; relative paths resolve against ``base_dir``."""
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: the top level must be a mapping, got {type(data).__name__}")
+    if "runs" in data:
+        raise ConfigError(f"{source}: this is a comparison config (it has 'runs:'); "
+                          "run it with `hpf-pin compare`")
     data = {**data, "base_dir": str(base_dir)}
     try:
         return ScenarioConfig.model_validate(data)
@@ -218,8 +226,7 @@ def parse_config(data: dict, base_dir: str | Path = ".", source: str = "config")
         raise ConfigError(_format_errors(err, source)) from None
 
 
-def load_config(path: str | Path, overrides: Optional[dict] = None) -> ScenarioConfig:
-    """Read and validate a YAML config file."""
+def _read_yaml(path: str | Path, overrides: Optional[dict]) -> tuple[Path, object]:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r} does not exist")
@@ -231,13 +238,106 @@ def load_config(path: str | Path, overrides: Optional[dict] = None) -> ScenarioC
         for key, value in overrides.items():
             section, _, field = key.partition(".")
             data.setdefault(section, {})[field] = value
+    return path, data
+
+
+def load_config(path: str | Path, overrides: Optional[dict] = None) -> ScenarioConfig:
+    """Read and validate a YAML config file."""
+    path, data = _read_yaml(path, overrides)
     return parse_config(data, path.resolve().parent, source=str(path))
+
+
+# ------------------------------------------------------------ comparisons
+_RUN_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+
+
+class RunSpec(Strict):
+    """One run of a comparison: a name (also its output folder) and what it overrides."""
+
+    name: str
+    description: str = ""
+    observer: Optional[ObserverConfig] = None  # default: the shared scenario's
+    controller: Optional[ControllerConfig] = None  # default: the shared scenario's
+
+    @model_validator(mode="after")
+    def _name(self):
+        if not _RUN_NAME.match(self.name):
+            raise ValueError(f"run name {self.name!r} must be letters, digits and _ . + - "
+                             "(it names the run's output folder)")
+        return self
+
+
+class ComparisonConfig(Strict):
+    """Several runs on one shared scenario, differing in observer, controller or gains.
+
+    In YAML: a scenario (every ScenarioConfig key; ``observer`` and ``controller`` may be
+    left out if every run gives them) plus ``runs:``, a list of RunSpec. ``scenarios``
+    holds each run's resolved ScenarioConfig, named after the run.
+    """
+
+    name: str = "comparison"
+    description: str = ""
+    runs: list[RunSpec] = Field(min_length=1)
+    scenarios: list[ScenarioConfig] = []
+
+    @model_validator(mode="after")
+    def _unique(self):
+        names = [r.name for r in self.runs]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"run names must be unique; repeated: {dup}")
+        return self
+
+
+def parse_comparison(data: dict, base_dir: str | Path = ".", source: str = "config") -> ComparisonConfig:
+    """Validate a comparison mapping; a plain scenario becomes a comparison of one run."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: the top level must be a mapping, got {type(data).__name__}")
+    shared = {k: v for k, v in data.items() if k != "runs"}
+    if "runs" not in data:
+        scenario = parse_config(shared, base_dir, source)
+        run = RunSpec(name=_safe_name(scenario.name), observer=scenario.observer, controller=scenario.controller)
+        return ComparisonConfig(name=scenario.name, description=scenario.description, runs=[run],
+                                scenarios=[scenario.model_copy(update={"name": run.name})])
+    head = {"name": shared.get("name", "comparison"), "description": shared.get("description", ""),
+            "runs": data["runs"]}
+    try:
+        cmp = ComparisonConfig.model_validate(head)
+    except ValidationError as err:
+        raise ConfigError(_format_errors(err, source)) from None
+    scenarios = []
+    for i, run in enumerate(cmp.runs):
+        merged = dict(shared)
+        merged["name"] = run.name
+        if run.description:
+            merged["description"] = run.description
+        for key in ("observer", "controller"):
+            value = getattr(run, key)
+            if value is not None:
+                merged[key] = value.model_dump()
+            elif key not in shared:
+                raise ConfigError(f"{source}: runs.{i}.{key}: missing, and the shared scenario has no {key}")
+        scenarios.append(parse_config(merged, base_dir, source=f"{source} (run {run.name!r})"))
+    return cmp.model_copy(update={"scenarios": scenarios})
+
+
+def _safe_name(name: str) -> str:
+    out = re.sub(r"[^A-Za-z0-9_.+-]", "_", name) or "run"
+    return out if out[0].isalnum() else "r" + out
+
+
+def load_comparison(path: str | Path, overrides: Optional[dict] = None) -> ComparisonConfig:
+    """Read and validate a comparison YAML file (or a plain scenario: one run)."""
+    path, data = _read_yaml(path, overrides)
+    return parse_comparison(data, path.resolve().parent, source=str(path))
 
 
 PRESETS = {
     "paper": "paper_two_link.yaml",
     "paper_smooth": "paper_two_link_smooth.yaml",
     "tuned": "two_link_tuned.yaml",
+    "case1": "paper_case1.yaml",
+    "case2": "paper_case2.yaml",
 }
 
 

@@ -8,6 +8,10 @@ from pydantic import Field
 
 from .base import Controller, ControllerContext, Reference
 from .hpftc import HPFTC, HPFTCConfig
+from .ihpfc import IHPFC, IHPFCConfig
+from .nnahpfc import NNAHPFC, NNAHPFCConfig
+from .nnbrhfpc import NNBRHFPC, NNBRHFPCConfig
+from .raibert_craig import RaibertCraig, RaibertCraigConfig
 
 __all__ = ["Controller", "ControllerContext", "Reference", "ControllerConfig", "CONTROLLERS",
            "build_controller"]
@@ -15,9 +19,13 @@ __all__ = ["Controller", "ControllerContext", "Reference", "ControllerConfig", "
 #: type name -> (config model, class). A new controller is a module plus one entry here.
 CONTROLLERS = {
     "hpftc": (HPFTCConfig, HPFTC),
+    "ihpfc": (IHPFCConfig, IHPFC),
+    "nnbrhfpc": (NNBRHFPCConfig, NNBRHFPC),
+    "nnahpfc": (NNAHPFCConfig, NNAHPFC),
+    "raibert_craig": (RaibertCraigConfig, RaibertCraig),
 }
 
-ControllerConfig = Annotated[Union[HPFTCConfig], Field(discriminator="type")]
+ControllerConfig = Annotated[Union[HPFTCConfig, IHPFCConfig, NNBRHFPCConfig, NNAHPFCConfig, RaibertCraigConfig], Field(discriminator="type")]
 
 
 def build_controller(cfg, ctx: ControllerContext) -> Controller:

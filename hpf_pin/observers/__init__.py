@@ -7,6 +7,8 @@ from typing import Annotated, Union
 from pydantic import Field
 
 from .base import Observer, ObserverContext
+from .fd import FDConfig, FiniteDifferenceObserver
+from .hgo import HGOConfig, HighGainObserver
 from .nno import NNOConfig, NNObserver
 from .oracle import OracleConfig, OracleObserver
 
@@ -16,9 +18,11 @@ __all__ = ["Observer", "ObserverContext", "ObserverConfig", "OBSERVERS", "build_
 OBSERVERS = {
     "nno": (NNOConfig, NNObserver),
     "oracle": (OracleConfig, OracleObserver),
+    "hgo": (HGOConfig, HighGainObserver),
+    "fd": (FDConfig, FiniteDifferenceObserver),
 }
 
-ObserverConfig = Annotated[Union[NNOConfig, OracleConfig], Field(discriminator="type")]
+ObserverConfig = Annotated[Union[NNOConfig, OracleConfig, HGOConfig, FDConfig], Field(discriminator="type")]
 
 
 def build_observer(cfg, ctx: ObserverContext) -> Observer:

@@ -1,0 +1,350 @@
+"""Several runs on one scenario, side by side: metrics, settling, chatter and the paper's claims.
+
+Definitions (every number in comparison.json and comparison.md):
+
+- **settling_time** [s]: the first time after which the force error ||F - F_d|| stays
+  within 5 % of the force amplitude A_F = max_t ||F_d(t)|| (the peak desired force; 24 N
+  in the paper's scenario, so the band is 1.2 N) until the end of the run. ``None``
+  if the error is outside the band at the last sample (or the run diverged).
+- **settling_time_position** [s]: the same for the position error ||K- (X - X_d)||, with
+  A_X = max_t ||K- (X_d(t) - X_d(0))||, the size of the commanded motion.
+- **chatter** of a signal x in a time window: the RMS over the window of its
+  step-to-step difference x[k] - x[k-1] (per control period). A smooth signal's
+  difference is its slope times dt (the triangle F_d's 4 N/s gives 0.004 N at 1 kHz);
+  switching shows as a difference of the order of the switching amplitude. It is given
+  for the force error [N] and the torque ||tau[k] - tau[k-1]|| [N m], in the windows
+  ``start`` (0 <= t < 0.5 s), ``kink`` (0.9 <= t <= 1.1 s, around the first kink of F_d)
+  and ``steady`` (t >= the metrics window start, 2 s).
+
+The paper's four claims (BASELINES.md) are decided on these numbers; see
+:func:`evaluate_claims` for each rule.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .metrics import error_signals
+
+__all__ = ["run_comparison", "settling_time", "chatter", "evaluate_claims", "Claim", "SETTLING_BAND",
+           "CHATTER_WINDOWS", "CHATTER_FACTOR"]
+
+SETTLING_BAND = 0.05  # fraction of the amplitude
+CHATTER_WINDOWS = {"start": (0.0, 0.5), "kink": (0.9, 1.1)}  # [s]; "steady" is t >= settle_time
+CHATTER_FACTOR = 2.0  # "chatters" = chatter index at least this many times the comparison's
+
+
+# ------------------------------------------------------------------ measures
+def settling_time(t: np.ndarray, err: np.ndarray, band: float) -> Optional[float]:
+    """First t [s] after which |err| <= band until the end; None if the last sample is outside."""
+    if len(t) == 0:
+        return None
+    outside = np.flatnonzero(np.abs(err) > band)
+    if outside.size == 0:
+        return float(t[0])
+    last = outside[-1]
+    if last == len(t) - 1:
+        return None
+    return float(t[last + 1])
+
+
+def chatter(t: np.ndarray, x: np.ndarray, window: tuple[float, float]) -> float:
+    """RMS of x[k] - x[k-1] (rows: norm over components) for t[k] in [lo, hi]; NaN if empty."""
+    x = x.reshape(len(x), -1)
+    d = np.linalg.norm(np.diff(x, axis=0), axis=1)
+    tk = t[1:]
+    lo, hi = window
+    m = (tk >= lo - 1e-12) & (tk <= hi + 1e-12)
+    return float(np.sqrt(np.mean(d[m] ** 2))) if np.any(m) else float("nan")
+
+
+def run_measures(arrays: dict, K_minus: np.ndarray, settle_time: float, duration: float) -> dict:
+    """settling times and chatter indices of one run's log (see the module docstring)."""
+    t = arrays["t"]
+    e = error_signals(arrays, K_minus)
+    A_F = float(np.max(np.linalg.norm(arrays["F_d"], axis=1))) if len(t) else float("nan")
+    dX = (arrays["X_d"] - arrays["X_d"][:1]) @ K_minus.T if len(t) else np.zeros((0, 1))
+    A_X = float(np.max(np.linalg.norm(dX, axis=1))) if len(t) else float("nan")
+    complete = len(t) > 0 and t[-1] >= duration - 1.5 * (t[1] - t[0] if len(t) > 1 else 0.0)
+    out = {
+        "force_amplitude": A_F,
+        "settling_time": settling_time(t, e["force"], SETTLING_BAND * A_F) if complete else None,
+        "position_amplitude": A_X,
+        "settling_time_position": (settling_time(t, e["position"], SETTLING_BAND * A_X)
+                                   if complete and A_X > 0 else None),
+    }
+    windows = dict(CHATTER_WINDOWS, steady=(settle_time, np.inf))
+    eF = arrays["F"] - arrays["F_d"]
+    for w, rng in windows.items():
+        out[f"chatter_force_{w}"] = chatter(t, eF, rng)
+        out[f"chatter_torque_{w}"] = chatter(t, arrays["tau"], rng)
+    return out
+
+
+# ------------------------------------------------------------------ running
+def _run_one(cfg, out_dir: str) -> dict:
+    """Worker: build, run and save one scenario; return its log and metrics."""
+    from .cli import save_run
+    from .scenario import build_scenario
+
+    sim = build_scenario(cfg)
+    result = sim.run()
+    metrics = save_run(result, cfg, Path(out_dir) / cfg.name, figure=False)
+    return {"name": cfg.name, "arrays": result.arrays, "K_minus": result.K_minus, "metrics": metrics}
+
+
+def run_comparison(cmp, out: Path, workers: int = 2, log=sys.stderr) -> list[dict]:
+    """Run every scenario of ``cmp`` (a process pool of ``workers``) and write the outputs.
+
+    Writes out/comparison.json, out/comparison.md, out/figure.png and out/<run>/log.npz
+    (with metrics.json and config.yaml). Returns the comparison.json entries.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfgs = cmp.scenarios
+    results: dict[str, dict] = {}
+    if workers <= 1 or len(cfgs) == 1:
+        for cfg in cfgs:
+            results[cfg.name] = _run_one(cfg, str(out))
+            print(f"hpf-pin: {cfg.name}: done", file=log)
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = {pool.submit(_run_one, cfg, str(out)): cfg.name for cfg in cfgs}
+            for fut in futures:
+                r = fut.result()
+                results[r["name"]] = r
+                print(f"hpf-pin: {r['name']}: done", file=log)
+    entries = []
+    for run, cfg in zip(cmp.runs, cfgs):
+        r = results[cfg.name]
+        entry = {"name": cfg.name, "observer": cfg.observer.type, "controller": cfg.controller.type}
+        entry.update(r["metrics"])
+        entry["name"] = cfg.name
+        entry.update(run_measures(r["arrays"], r["K_minus"], cfg.simulation.settle_time,
+                                  cfg.simulation.duration))
+        entries.append(entry)
+    claims = evaluate_claims(entries)
+    (out / "comparison.json").write_text(json.dumps([_json_safe(e) for e in entries], indent=2) + "\n")
+    (out / "comparison.md").write_text(markdown(cmp, entries, claims))
+    from .plots import plot_runs
+
+    runs = [(cfg.name, results[cfg.name]["arrays"]) for cfg in cfgs if len(results[cfg.name]["arrays"]["t"]) > 1]
+    if runs:
+        plot_runs(runs, results[cfgs[0].name]["K_minus"], out / "figure.png", cfgs[0].robot.task_axes,
+                  title=cmp.name)
+    return entries
+
+
+def _json_safe(entry: dict) -> dict:
+    """NaN and infinities become null (JSON has no NaN)."""
+    return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in entry.items()}
+
+
+# ------------------------------------------------------------------ claims
+@dataclass
+class Claim:
+    number: int
+    text: str
+    verdict: str  # "holds", "does not hold" or "not tested here"
+    evidence: str
+
+
+def _fmt(x, unit="", scale=1.0, digits=3) -> str:
+    if x is None:
+        return "never"
+    if isinstance(x, float) and not np.isfinite(x):
+        return "n/a"
+    return f"{x * scale:.{digits}g}{(' ' + unit) if unit else ''}"
+
+
+def _by(entries, controller=None, observer=None):
+    return [e for e in entries if (controller is None or e["controller"] == controller)
+            and (observer is None or e["observer"] == observer)]
+
+
+def _settled_later(a: Optional[float], b: Optional[float]) -> Optional[bool]:
+    """Does a settle later than b? None = never settles; both never: undecided (None)."""
+    if a is None and b is None:
+        return None
+    if a is None:
+        return True
+    if b is None:
+        return False
+    return a > b
+
+
+def _finite(entries: Sequence[dict], *keys: str) -> bool:
+    return all(isinstance(e[k], float) and np.isfinite(e[k]) for e in entries for k in keys)
+
+
+_SHORT = "The runs are too short (or diverged) for the windows that decide it"
+
+
+def evaluate_claims(entries: Sequence[dict]) -> list[Claim]:
+    """The four claims of the paper, decided on the runs present (HPFTC = the first HPFTC run).
+
+    1. HPFTC's rms_force_error and rms_position_error (t >= 2 s) are both below every
+       IHPFC and NNBRHFPC run's.
+    2. Every NNO run's rms_velocity_estimation_error (t >= 2 s) is below every HGO run's.
+    3. Every NNAHPFC run settles later than HPFTC (settling_time; never = infinitely
+       late) and its chatter_force_start is >= CHATTER_FACTOR times both its own
+       chatter_force_steady and HPFTC's chatter_force_start.
+    4. Every NNBRHFPC run's chatter_force_kink is >= CHATTER_FACTOR times both its own
+       chatter_force_steady and HPFTC's chatter_force_kink.
+    """
+    hp = _by(entries, "hpftc")
+    ref = hp[0] if hp else None
+    claims = []
+
+    # 1
+    text = "HPFTC's steady-state force and position errors are smaller than IHPFC's and NNBRHFPC's."
+    rivals = _by(entries, "ihpfc") + _by(entries, "nnbrhfpc")
+    if ref is None or not rivals:
+        claims.append(Claim(1, text, "not tested here", "It needs an HPFTC run and an IHPFC or NNBRHFPC run"))
+    elif not _finite([ref] + rivals, "rms_force_error", "rms_position_error"):
+        claims.append(Claim(1, text, "not tested here", _SHORT))
+    else:
+        ok, parts = True, []
+        for r in rivals:
+            f_ok = ref["rms_force_error"] < r["rms_force_error"]
+            x_ok = ref["rms_position_error"] < r["rms_position_error"]
+            ok &= f_ok and x_ok
+            parts.append(f"{r['name']}: {_fmt(r['rms_force_error'], 'N')}, {_fmt(r['rms_position_error'], 'mm', 1e3)}")
+        ev = (f"RMS over t >= 2 s, force and position error: {ref['name']} {_fmt(ref['rms_force_error'], 'N')}, "
+              f"{_fmt(ref['rms_position_error'], 'mm', 1e3)}; " + "; ".join(parts))
+        claims.append(Claim(1, text, "holds" if ok else "does not hold", ev))
+
+    # 2
+    text = "The NNO's velocity estimation error is smaller than the HGO's."
+    nno, hgo = _by(entries, observer="nno"), _by(entries, observer="hgo")
+    if not nno or not hgo:
+        claims.append(Claim(2, text, "not tested here", "It needs an NNO run and an HGO run"))
+    elif not _finite(nno + hgo, "rms_velocity_estimation_error"):
+        claims.append(Claim(2, text, "not tested here", _SHORT))
+    else:
+        ok = max(e["rms_velocity_estimation_error"] for e in nno) < min(e["rms_velocity_estimation_error"] for e in hgo)
+        ev = "RMS ||v - v^|| over t >= 2 s: " + "; ".join(
+            f"{e['name']} {_fmt(e['rms_velocity_estimation_error'], 'rad/s')}" for e in nno + hgo)
+        ev += " (each observer runs with a different controller here, so the controllers' torques differ too)"
+        claims.append(Claim(2, text, "holds" if ok else "does not hold", ev))
+
+    # 3
+    text = "NNAHPFC takes longer to settle than HPFTC, and chatters at the start."
+    nna = _by(entries, "nnahpfc")
+    if ref is None or not nna:
+        claims.append(Claim(3, text, "not tested here", "It needs an HPFTC run and an NNAHPFC run"))
+    elif not _finite([ref] + nna, "chatter_force_start", "chatter_force_steady"):
+        claims.append(Claim(3, text, "not tested here", _SHORT))
+    else:
+        ok, parts = True, []
+        for r in nna:
+            later = _settled_later(r["settling_time"], ref["settling_time"])
+            ch = (r["chatter_force_start"] >= CHATTER_FACTOR * r["chatter_force_steady"]
+                  and r["chatter_force_start"] >= CHATTER_FACTOR * ref["chatter_force_start"])
+            ok &= bool(later) and ch
+            parts.append(f"{r['name']}: settles at {_fmt(r['settling_time'], 's')}"
+                         f"{' (later: yes)' if later else ' (later: no)' if later is False else ' (neither settles)'}, "
+                         f"chatter of the force error at the start {_fmt(r['chatter_force_start'], 'N')} vs "
+                         f"{_fmt(r['chatter_force_steady'], 'N')} in steady state and "
+                         f"{_fmt(ref['chatter_force_start'], 'N')} for {ref['name']} (chatters: {'yes' if ch else 'no'})")
+        ev = f"{ref['name']} settles at {_fmt(ref['settling_time'], 's')}; " + "; ".join(parts)
+        claims.append(Claim(3, text, "holds" if ok else "does not hold", ev))
+
+    # 4
+    text = "NNBRHFPC chatters around t = 1 s."
+    nnb = _by(entries, "nnbrhfpc")
+    if ref is None or not nnb:
+        claims.append(Claim(4, text, "not tested here", "It needs an HPFTC run and an NNBRHFPC run"))
+    elif not _finite([ref] + nnb, "chatter_force_kink", "chatter_force_steady"):
+        claims.append(Claim(4, text, "not tested here", _SHORT))
+    else:
+        ok, parts = True, []
+        for r in nnb:
+            ch = (r["chatter_force_kink"] >= CHATTER_FACTOR * r["chatter_force_steady"]
+                  and r["chatter_force_kink"] >= CHATTER_FACTOR * ref["chatter_force_kink"])
+            ok &= ch
+            parts.append(f"{r['name']}: {_fmt(r['chatter_force_kink'], 'N')} in 0.9-1.1 s vs "
+                         f"{_fmt(r['chatter_force_steady'], 'N')} in steady state "
+                         f"(chatters: {'yes' if ch else 'no'})")
+        ev = ("chatter of the force error (RMS step-to-step difference): " + "; ".join(parts)
+              + f"; {ref['name']}: {_fmt(ref['chatter_force_kink'], 'N')} in 0.9-1.1 s")
+        claims.append(Claim(4, text, "holds" if ok else "does not hold", ev))
+    return claims
+
+
+# ------------------------------------------------------------------ report
+_COLUMNS = [
+    ("run", "name", "", 1.0),
+    ("observer", "observer", "", 1.0),
+    ("controller", "controller", "", 1.0),
+    ("RMS force err. [N]", "rms_force_error", "", 1.0),
+    ("max force err. [N]", "max_force_error", "", 1.0),
+    ("RMS pos. err. [mm]", "rms_position_error", "", 1e3),
+    ("max pos. err. [mm]", "max_position_error", "", 1e3),
+    ("RMS vel. est. err. [rad/s]", "rms_velocity_estimation_error", "", 1.0),
+    ("RMS pos. est. err. [rad]", "rms_position_estimation_error", "", 1.0),
+    ("force settling [s]", "settling_time", "", 1.0),
+    ("pos. settling [s]", "settling_time_position", "", 1.0),
+    ("force chatter start / kink / steady [N]", None, "", 1.0),
+    ("torque chatter kink / steady [N m]", None, "", 1.0),
+]
+
+
+def _cell(e: dict, key, scale: float) -> str:
+    v = e[key]
+    if isinstance(v, str):
+        return v
+    return _fmt(v, "", scale, 4)
+
+
+def markdown(cmp, entries: Sequence[dict], claims: Sequence[Claim]) -> str:
+    """comparison.md: the table, the definitions and the claims."""
+    lines = [f"# {cmp.name}", ""]
+    if cmp.description:
+        lines += [cmp.description, ""]
+    lines += ["| " + " | ".join(c[0] for c in _COLUMNS) + " |", "|" + "---|" * len(_COLUMNS)]
+    for e in entries:
+        row = []
+        for title, key, _, scale in _COLUMNS:
+            if key is not None:
+                row.append(_cell(e, key, scale))
+            elif title.startswith("force"):
+                row.append(" / ".join(_fmt(e[f"chatter_force_{w}"], "", 1.0, 3) for w in ("start", "kink", "steady")))
+            else:
+                row.append(" / ".join(_fmt(e[f"chatter_torque_{w}"], "", 1.0, 3) for w in ("kink", "steady")))
+        lines.append("| " + " | ".join(row) + " |")
+    div = [e for e in entries if e.get("diverged")]
+    lines.append("")
+    for e in div:
+        lines.append(f"- **{e['name']} diverged**: {e['diverged']}")
+    ss = entries[0]["settle_time"] if entries else 2.0
+    A_F = entries[0]["force_amplitude"] if entries else float("nan")
+    lines += [
+        "",
+        f"Errors are over t >= {ss:g} s (RMS and max of the Euclidean norm at each instant; the position "
+        "error is K- (X - X_d)); velocity and position estimation errors are ||v - v^|| and ||q - q^||. "
+        f"Force settling: the first time after which ||F - F_d|| stays within {100 * SETTLING_BAND:g} % of "
+        f"max ||F_d|| = {_fmt(A_F, 'N')}; position settling: the same for the position error with the size "
+        "of the commanded motion, max ||K- (X_d(t) - X_d(0))||; \"never\" = outside the band at the end. "
+        "Chatter: RMS of the step-to-step difference (per control period) of the force error or of the "
+        "torque, over 0 <= t < 0.5 s (start), 0.9 <= t <= 1.1 s (kink of F_d at t = 1 s) and "
+        f"t >= {ss:g} s (steady).",
+        "",
+        "## The paper's claims",
+        "",
+    ]
+    for c in claims:
+        lines.append(f"{c.number}. *{c.text}* **{c.verdict.capitalize()}.** {c.evidence}.")
+    lines += ["", f"\"Chatters\" means a chatter index at least {CHATTER_FACTOR:g} times both the run's own "
+              "steady-state index and HPFTC's index in the same window.", ""]
+    return "\n".join(lines)

@@ -1,0 +1,89 @@
+"""IHPFC: an RBF-network hybrid controller with an adaptive robust bound.
+
+A reconstruction in the spirit of ref. [19] (Rani and Kumar 2018, "intelligent hybrid
+force/position control"), not a transcription: ref. [19]'s equations were not at hand,
+so this is the standard form of its class (BASELINES.md), on the same sliding variable
+s^ = v^ - dq_r, the same K split and the same J+, J- as HPFTC (:mod:`.hybrid`):
+
+    tau     = M0 ddq_r + C0(q, v^) dq_r + G0 + W^^T h(q, v^) - K_d s^
+              + J^T U_s (lambda_d + K_f lambda~) - delta^ sgn(s^)
+    d delta^/dt = gamma_delta ||s^||                  (clipped to [0, delta_max])
+    dW^/dt  = -Gamma h s^^T - kappa Gamma ||s^|| W^   (e-modification)
+
+with lambda = F, lambda~ = F_d - F, and U_s the force directions (force coordinates to
+task wrench). Like every baseline here, the nominal part M0 ddq_r + C0 dq_r + G0 of the
+dynamics M ddq_r + C dq_r + G + F is fed forward and the network learns only the rest,
+as HPFTC does.
+
+Signs, against s^ (s^ > 0: faster than the reference). With M ds^/dt = tau - (M ddq_r +
+C dq_r + G + F + tau_d + tau_e) - C s^ and V = s^T M s / 2 + tr(W~^T Gamma^-1 W~) / 2,
+W~ = W - W^: -K_d s^ and -delta^ sgn(s^) give s^T(.) <= 0; the weight law makes the
+W~ terms cancel (tau has +W^^T h, so dW^/dt = -Gamma h s^T); the force term pushes
+along the force direction when F < F_d; and the bound grows while s^ != 0.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, Optional
+
+import numpy as np
+from pydantic import Field
+
+from ..errors import ConfigError
+from ..rbf import RBFConfig, build_rbf
+from ..robot import ModelTerms
+from ..robust import RobustConfig, switch
+from ..schema import Gain, Num, as_vector
+from .base import ControllerContext, Reference
+from .hybrid import HybridController, HybridGains, SlidingTerms
+
+__all__ = ["IHPFCConfig", "IHPFC"]
+
+
+class IHPFCConfig(HybridGains):
+    """Gains of the IHPFC reconstruction (K_pp, K_fp, K_d: see HybridGains)."""
+
+    type: Literal["ihpfc"] = "ihpfc"
+    K_f: Gain = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
+    gamma: Num = Field(5.0, ge=0)  # Gamma, the weight law's rate
+    kappa: Num = Field(0.0, ge=0)  # e-modification [s/rad]
+    delta0: Num = Field(0.0, ge=0)  # delta^(0) [N m]
+    gamma_delta: Num = Field(50.0, ge=0)  # rate of the bound [N m / rad]
+    delta_max: Optional[Num] = Field(None, gt=0)  # cap of delta^ [N m]; None: no cap
+    robust: RobustConfig = RobustConfig()
+    rbf: RBFConfig = RBFConfig()
+
+
+class IHPFC(HybridController):
+    """State: the weights W^ (N x n) and the robust bound delta^ [N m]."""
+
+    name = "ihpfc"
+
+    def _init(self, cfg: IHPFCConfig, ctx: ControllerContext) -> None:
+        robot = ctx.nominal
+        self.K_f = as_vector(cfg.K_f, self.s, "controller.K_f")
+        if np.any(self.K_f < 0):
+            raise ConfigError(f"controller.K_f: must be >= 0, got {self.K_f.tolist()}")
+        self.gamma = float(cfg.gamma)
+        self.kappa = float(cfg.kappa)
+        self.gamma_delta = float(cfg.gamma_delta)
+        self.delta_max = np.inf if cfg.delta_max is None else float(cfg.delta_max)
+        self.net = build_rbf(cfg.rbf, robot.model.lowerPositionLimit, robot.model.upperPositionLimit,
+                             "controller.rbf")
+
+    def reset(self) -> None:
+        self.W = np.zeros((self.net.N, self.n))
+        self.delta = float(self.cfg.delta0)
+        self.s_hat = np.zeros(self.n)
+
+    def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
+        s_hat = sl.s_hat
+        h = self.net.features(self.net_input(q, v_hat))
+        tau = (self.nominal_feedforward(terms, sl) + h @ self.W - self.K_d * s_hat
+               + self.force_term(terms.J, F, ref.F_d, self.K_f)
+               - self.delta * switch(s_hat, self.cfg.robust))
+        dt, s_norm = self.dt, float(np.linalg.norm(s_hat))
+        if self.gamma:
+            self.W -= (dt * self.gamma) * (np.outer(h, s_hat) + (self.kappa * s_norm) * self.W)
+        self.delta = min(max(self.delta + dt * self.gamma_delta * s_norm, 0.0), self.delta_max)
+        return tau

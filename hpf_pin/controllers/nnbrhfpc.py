@@ -1,0 +1,77 @@
+"""NNBRHFPC: an RBF-network hybrid controller with a fixed sliding-mode bound.
+
+A reconstruction in the spirit of ref. [18] (Ghajar, Keshmiri and Bahrami 2018,
+"neural-network-based robust hybrid force/position control"), not a transcription:
+ref. [18]'s equations were not at hand, so this is the standard form of its class
+(BASELINES.md), on the same sliding variable s^ = v^ - dq_r, the same K split and the
+same J+, J- as HPFTC (:mod:`.hybrid`):
+
+    tau    = M0 ddq_r + C0(q, v^) dq_r + G0 + W^^T h(q, v^) - K_d s^
+             + J^T U_s (lambda_d + K_f lambda~) - rho sgn(s^)
+    dW^/dt = -Gamma h s^^T - sigma Gamma W^       (sigma-modification)
+
+with lambda~ = F_d - F. Its rho is fixed, where IHPFC adapts its bound. The nominal part
+M0 ddq_r + C0 dq_r + G0 is fed forward and the network learns only the rest, as in
+HPFTC and every baseline here. Signs: as in :mod:`.ihpfc` (each dissipative term
+opposes s^; tau has +W^^T h, so the gradient part of the law is -Gamma h s^T).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from ..errors import ConfigError
+from ..rbf import RBFConfig, build_rbf
+from ..robot import ModelTerms
+from ..robust import RobustConfig, switch
+from ..schema import Gain, Num, as_vector
+from .base import ControllerContext, Reference
+from .hybrid import HybridController, HybridGains, SlidingTerms
+
+__all__ = ["NNBRHFPCConfig", "NNBRHFPC"]
+
+
+class NNBRHFPCConfig(HybridGains):
+    """Gains of the NNBRHFPC reconstruction (K_pp, K_fp, K_d: see HybridGains)."""
+
+    type: Literal["nnbrhfpc"] = "nnbrhfpc"
+    K_f: Gain = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
+    gamma: Num = Field(5.0, ge=0)  # Gamma, the weight law's rate
+    sigma: Num = Field(0.0, ge=0)  # sigma-modification [1/s]
+    rho: Gain = 50.0  # fixed robust bound [N m]
+    robust: RobustConfig = RobustConfig()
+    rbf: RBFConfig = RBFConfig()
+
+
+class NNBRHFPC(HybridController):
+    """State: the weights W^ (N x n)."""
+
+    name = "nnbrhfpc"
+
+    def _init(self, cfg: NNBRHFPCConfig, ctx: ControllerContext) -> None:
+        robot = ctx.nominal
+        self.K_f = as_vector(cfg.K_f, self.s, "controller.K_f")
+        if np.any(self.K_f < 0):
+            raise ConfigError(f"controller.K_f: must be >= 0, got {self.K_f.tolist()}")
+        self.rho = as_vector(cfg.rho, self.n, "controller.rho")
+        self.gamma = float(cfg.gamma)
+        self.sigma = float(cfg.sigma)
+        self.net = build_rbf(cfg.rbf, robot.model.lowerPositionLimit, robot.model.upperPositionLimit,
+                             "controller.rbf")
+
+    def reset(self) -> None:
+        self.W = np.zeros((self.net.N, self.n))
+        self.s_hat = np.zeros(self.n)
+
+    def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
+        s_hat = sl.s_hat
+        h = self.net.features(self.net_input(q, v_hat))
+        tau = (self.nominal_feedforward(terms, sl) + h @ self.W - self.K_d * s_hat
+               + self.force_term(terms.J, F, ref.F_d, self.K_f)
+               - self.rho * switch(s_hat, self.cfg.robust))
+        if self.gamma:
+            self.W -= (self.dt * self.gamma) * (np.outer(h, s_hat) + self.sigma * self.W)
+        return tau

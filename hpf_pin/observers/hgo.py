@@ -1,0 +1,129 @@
+"""A high-gain observer (HGO), in the spirit of ref. [24] (Su, Muller and Zheng 2007).
+
+This is a reconstruction, not a transcription: ref. [24]'s equations were not at hand,
+so this is the standard Khalil-type high-gain observer of its class, per joint:
+
+    dq^/dt = v^ + (alpha1/eps) (q - q^)
+    dv^/dt = (alpha2/eps^2) (q - q^) [+ M0^-1(q) (tau - tau_e - C0(q, v^) v^ - G0(q))]
+
+with s^2 + alpha1 s + alpha2 Hurwitz (alpha1, alpha2 > 0); the bracketed model term is
+optional (``model_term``). A high-gain observer peaks at start-up when q^(0) != q(0).
+Two cures (``anti_peaking``):
+
+- ``ramp``: eps = 1/R(t), R growing linearly from 1/eps0 to 1/eps over ``t_ramp``;
+- ``saturation``: the estimate handed to the controller (and to the model term) is
+  v^ clipped to +-``v_max``; the observer's own state is not clipped (Khalil's global
+  saturation of the estimate).
+
+Discretisation: semi-implicit Euler, as the NNO (v^ first, then q^ with the new v^).
+It is stable iff 0 < dt alpha1/eps < 2 and dt^2 alpha2/eps^2 < 4 - 2 dt alpha1/eps,
+which is checked at construction for the final eps.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, Optional, Union
+
+import numpy as np
+from pydantic import Field
+
+from ..errors import ConfigError
+from ..robot import ModelTerms
+from ..schema import Gain, Num, Strict, Vec, as_vector
+from .base import Observer, ObserverContext
+
+__all__ = ["HGOConfig", "HighGainObserver", "GainRamp", "EstimateSaturation"]
+
+
+class GainRamp(Strict):
+    """eps = 1/R(t), R rising linearly from 1/eps0 to 1/eps over t_ramp [s]."""
+
+    type: Literal["ramp"] = "ramp"
+    eps0: Num = Field(0.1, gt=0)  # [s] initial eps (small gain)
+    t_ramp: Num = Field(1.0, gt=0)  # [s]
+
+
+class EstimateSaturation(Strict):
+    """The estimate leaving the observer is clipped to +-v_max [rad/s]."""
+
+    type: Literal["saturation"] = "saturation"
+    v_max: Gain = 5.0  # [rad/s], per joint or one for all
+
+
+class HGOConfig(Strict):
+    """Gains of the HGO; defaults are the typical alpha1 = 9, alpha2 = 6, eps = 0.01."""
+
+    type: Literal["hgo"] = "hgo"
+    alpha1: Gain = 9.0  # [-]
+    alpha2: Gain = 6.0  # [-]
+    eps: Num = Field(0.01, gt=0)  # [s] final eps
+    model_term: bool = True  # add M0^-1 (tau - tau_e - C0 v^ - G0)
+    anti_peaking: Optional[Union[GainRamp, EstimateSaturation]] = Field(None, discriminator="type")
+    q_hat0: Vec | None = None  # [rad]; default: the measured q(0)
+    v_hat0: Vec | None = None  # [rad/s]; default: zero
+
+
+class HighGainObserver(Observer):
+    """State: q^ [rad], v^ [rad/s] and the period count (for the gain ramp)."""
+
+    name = "hgo"
+
+    def __init__(self, cfg: HGOConfig, ctx: ObserverContext):
+        n = ctx.nominal.n
+        self.cfg = cfg
+        self.dt = ctx.dt
+        self.alpha1 = as_vector(cfg.alpha1, n, "observer.alpha1")
+        self.alpha2 = as_vector(cfg.alpha2, n, "observer.alpha2")
+        if not (np.all(self.alpha1 > 0) and np.all(self.alpha2 > 0)):
+            raise ConfigError(f"observer.alpha1, alpha2: must be > 0 for s^2 + alpha1 s + alpha2 to be Hurwitz, "
+                              f"got {self.alpha1.tolist()}, {self.alpha2.tolist()}")
+        h1 = self.dt * self.alpha1 / cfg.eps
+        h2 = (self.dt / cfg.eps) ** 2 * self.alpha2
+        if np.any(h1 >= 2.0) or np.any(h2 >= 4.0 - 2.0 * h1):
+            raise ConfigError(f"observer.eps: {cfg.eps:g} s is too small for dt = {self.dt:g} s with alpha1 = "
+                              f"{self.alpha1.tolist()}, alpha2 = {self.alpha2.tolist()}: the discretised observer "
+                              f"is unstable (need dt alpha1/eps < 2 and (dt/eps)^2 alpha2 < 4 - 2 dt alpha1/eps)")
+        ap = cfg.anti_peaking
+        self.v_max = None
+        if ap is not None and ap.type == "saturation":
+            self.v_max = as_vector(ap.v_max, n, "observer.anti_peaking.v_max")
+            if not np.all(self.v_max > 0):
+                raise ConfigError(f"observer.anti_peaking.v_max: must be > 0, got {self.v_max.tolist()}")
+        self.q_hat0 = as_vector(ctx.q0 if cfg.q_hat0 is None else cfg.q_hat0, n, "observer.q_hat0")
+        self.v_hat0 = as_vector(0.0 if cfg.v_hat0 is None else cfg.v_hat0, n, "observer.v_hat0")
+        self.reset()
+
+    def reset(self) -> None:
+        self.q_hat = self.q_hat0.copy()
+        self.v_hat = self.v_hat0.copy()
+        self.k = 0
+        self._v_out = self._output()
+
+    def eps(self, t: float) -> float:
+        """eps [s] at time t [s] (constant unless the gain ramps)."""
+        ap = self.cfg.anti_peaking
+        if ap is None or ap.type != "ramp" or t >= ap.t_ramp:
+            return self.cfg.eps
+        R0, R1 = 1.0 / ap.eps0, 1.0 / self.cfg.eps
+        return 1.0 / (R0 + (R1 - R0) * t / ap.t_ramp)
+
+    def _output(self) -> np.ndarray:
+        if self.v_max is None:
+            return self.v_hat
+        return np.clip(self.v_hat, -self.v_max, self.v_max)
+
+    def observe(self, q):
+        self._v_out = self._output()
+        return self.q_hat, self._v_out
+
+    def advance(self, q, tau, tau_e, terms: ModelTerms) -> None:
+        dt = self.dt
+        eps = self.eps(self.k * dt)
+        e = q - self.q_hat  # [rad]
+        dv = (self.alpha2 / (eps * eps)) * e
+        if self.cfg.model_term:
+            # C0 and the model term are evaluated at the estimate the controller saw
+            dv = dv + np.linalg.solve(terms.M, tau - tau_e - terms.C @ self._v_out - terms.G)
+        self.v_hat = self.v_hat + dt * dv
+        self.q_hat = self.q_hat + dt * (self.v_hat + (self.alpha1 / eps) * e)
+        self.k += 1
