@@ -6,8 +6,6 @@ Definitions (every number in comparison.json and comparison.md):
   within 5 % of the force amplitude A_F = max_t ||F_d(t)|| (the peak desired force; 24 N
   in the paper's scenario, so the band is 1.2 N) until the end of the run. ``None``
   if the error is outside the band at the last sample (or the run diverged).
-- **settling_time_position** [s]: the same for the position error ||K- (X - X_d)||, with
-  A_X = max_t ||K- (X_d(t) - X_d(0))||, the size of the commanded motion.
 - **chatter** of a signal x in a time window: the RMS over the window of its
   step-to-step difference x[k] - x[k-1] (per control period). A smooth signal's
   difference is its slope times dt (the triangle F_d's 4 N/s gives 0.004 N at 1 kHz);
@@ -65,19 +63,14 @@ def chatter(t: np.ndarray, x: np.ndarray, window: tuple[float, float]) -> float:
 
 
 def run_measures(arrays: dict, K_minus: np.ndarray, settle_time: float, duration: float) -> dict:
-    """settling times and chatter indices of one run's log (see the module docstring)."""
+    """The settling time and chatter indices of one run's log (see the module docstring)."""
     t = arrays["t"]
     e = error_signals(arrays, K_minus)
     A_F = float(np.max(np.linalg.norm(arrays["F_d"], axis=1))) if len(t) else float("nan")
-    dX = (arrays["X_d"] - arrays["X_d"][:1]) @ K_minus.T if len(t) else np.zeros((0, 1))
-    A_X = float(np.max(np.linalg.norm(dX, axis=1))) if len(t) else float("nan")
     complete = len(t) > 0 and t[-1] >= duration - 1.5 * (t[1] - t[0] if len(t) > 1 else 0.0)
     out = {
         "force_amplitude": A_F,
         "settling_time": settling_time(t, e["force"], SETTLING_BAND * A_F) if complete else None,
-        "position_amplitude": A_X,
-        "settling_time_position": (settling_time(t, e["position"], SETTLING_BAND * A_X)
-                                   if complete and A_X > 0 else None),
     }
     windows = dict(CHATTER_WINDOWS, steady=(settle_time, np.inf))
     eF = arrays["F"] - arrays["F_d"]
@@ -167,6 +160,10 @@ def _fmt(x, unit="", scale=1.0, digits=3) -> str:
     return f"{x * scale:.{digits}g}{(' ' + unit) if unit else ''}"
 
 
+def _settles(t: Optional[float]) -> str:
+    return "does not settle" if t is None else f"settles at {_fmt(t, 's')}"
+
+
 def _by(entries, controller=None, observer=None):
     return [e for e in entries if (controller is None or e["controller"] == controller)
             and (observer is None or e["observer"] == observer)]
@@ -252,12 +249,12 @@ def evaluate_claims(entries: Sequence[dict]) -> list[Claim]:
             ch = (r["chatter_force_start"] >= CHATTER_FACTOR * r["chatter_force_steady"]
                   and r["chatter_force_start"] >= CHATTER_FACTOR * ref["chatter_force_start"])
             ok &= bool(later) and ch
-            parts.append(f"{r['name']}: settles at {_fmt(r['settling_time'], 's')}"
+            parts.append(f"{r['name']}: {_settles(r['settling_time'])}"
                          f"{' (later: yes)' if later else ' (later: no)' if later is False else ' (neither settles)'}, "
                          f"chatter of the force error at the start {_fmt(r['chatter_force_start'], 'N')} vs "
                          f"{_fmt(r['chatter_force_steady'], 'N')} in steady state and "
                          f"{_fmt(ref['chatter_force_start'], 'N')} for {ref['name']} (chatters: {'yes' if ch else 'no'})")
-        ev = f"{ref['name']} settles at {_fmt(ref['settling_time'], 's')}; " + "; ".join(parts)
+        ev = f"{ref['name']} {_settles(ref['settling_time'])}; " + "; ".join(parts)
         claims.append(Claim(3, text, "holds" if ok else "does not hold", ev))
 
     # 4
@@ -276,7 +273,7 @@ def evaluate_claims(entries: Sequence[dict]) -> list[Claim]:
             parts.append(f"{r['name']}: {_fmt(r['chatter_force_kink'], 'N')} in 0.9-1.1 s vs "
                          f"{_fmt(r['chatter_force_steady'], 'N')} in steady state "
                          f"(chatters: {'yes' if ch else 'no'})")
-        ev = ("chatter of the force error (RMS step-to-step difference): " + "; ".join(parts)
+        ev = ("Chatter of the force error (RMS step-to-step difference): " + "; ".join(parts)
               + f"; {ref['name']}: {_fmt(ref['chatter_force_kink'], 'N')} in 0.9-1.1 s")
         claims.append(Claim(4, text, "holds" if ok else "does not hold", ev))
     return claims
@@ -294,7 +291,6 @@ _COLUMNS = [
     ("RMS vel. est. err. [rad/s]", "rms_velocity_estimation_error", "", 1.0),
     ("RMS pos. est. err. [rad]", "rms_position_estimation_error", "", 1.0),
     ("force settling [s]", "settling_time", "", 1.0),
-    ("pos. settling [s]", "settling_time_position", "", 1.0),
     ("force chatter start / kink / steady [N]", None, "", 1.0),
     ("torque chatter kink / steady [N m]", None, "", 1.0),
 ]
@@ -334,8 +330,8 @@ def markdown(cmp, entries: Sequence[dict], claims: Sequence[Claim]) -> str:
         f"Errors are over t >= {ss:g} s (RMS and max of the Euclidean norm at each instant; the position "
         "error is K- (X - X_d)); velocity and position estimation errors are ||v - v^|| and ||q - q^||. "
         f"Force settling: the first time after which ||F - F_d|| stays within {100 * SETTLING_BAND:g} % of "
-        f"max ||F_d|| = {_fmt(A_F, 'N')}; position settling: the same for the position error with the size "
-        "of the commanded motion, max ||K- (X_d(t) - X_d(0))||; \"never\" = outside the band at the end. "
+        f"max ||F_d|| = {_fmt(A_F, 'N')} (the peak desired force over the run); \"never\" = outside the band "
+        "at the end. "
         "Chatter: RMS of the step-to-step difference (per control period) of the force error or of the "
         "torque, over 0 <= t < 0.5 s (start), 0.9 <= t <= 1.1 s (kink of F_d at t = 1 s) and "
         f"t >= {ss:g} s (steady).",

@@ -41,7 +41,7 @@ def plot_runs(runs: Sequence[tuple[str, dict]], K_minus: np.ndarray, path: str |
     groups = _joint_groups(n)
     for k, (label, a) in enumerate(runs):
         t = a["t"]
-        style = dict(lw=1.0)
+        style = dict(lw=1.0, zorder=2 + len(runs) - k)  # the first run on top
         for i, name in pos:
             ax[0].plot(t, a["X"][:, i], label=f"{label}: {name}" if len(pos) > 1 else label, **style)
             ax[2].plot(t, a["X"][:, i] - a["X_d"][:, i], label=f"{label}: {name}" if len(pos) > 1 else label, **style)
