@@ -188,7 +188,9 @@ _SHORT = "The runs are too short (or diverged) for the windows that decide it"
 
 
 def evaluate_claims(entries: Sequence[dict]) -> list[Claim]:
-    """The four claims of the paper, decided on the runs present (HPFTC = the first HPFTC run).
+    """The four claims of the paper, decided on the runs present.
+
+    HPFTC is the first NNO + HPFTC run (the paper's method), else the first HPFTC run.
 
     1. HPFTC's rms_force_error and rms_position_error (t >= 2 s) are both below every
        IHPFC and NNBRHFPC run's.
@@ -199,7 +201,7 @@ def evaluate_claims(entries: Sequence[dict]) -> list[Claim]:
     4. Every NNBRHFPC run's chatter_force_kink is >= CHATTER_FACTOR times both its own
        chatter_force_steady and HPFTC's chatter_force_kink.
     """
-    hp = _by(entries, "hpftc")
+    hp = _by(entries, "hpftc", "nno") or _by(entries, "hpftc")
     ref = hp[0] if hp else None
     claims = []
 
@@ -232,7 +234,8 @@ def evaluate_claims(entries: Sequence[dict]) -> list[Claim]:
         ok = max(e["rms_velocity_estimation_error"] for e in nno) < min(e["rms_velocity_estimation_error"] for e in hgo)
         ev = "RMS ||v - v^|| over t >= 2 s: " + "; ".join(
             f"{e['name']} {_fmt(e['rms_velocity_estimation_error'], 'rad/s')}" for e in nno + hgo)
-        ev += " (each observer runs with a different controller here, so the controllers' torques differ too)"
+        if len({e["controller"] for e in nno + hgo}) > 1:
+            ev += " (the observers run with different controllers here, so the torques they see differ too)"
         claims.append(Claim(2, text, "holds" if ok else "does not hold", ev))
 
     # 3

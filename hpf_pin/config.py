@@ -338,6 +338,7 @@ PRESETS = {
     "tuned": "two_link_tuned.yaml",
     "case1": "paper_case1.yaml",
     "case2": "paper_case2.yaml",
+    "observers": "compare_observers.yaml",
 }
 
 
