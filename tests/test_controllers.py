@@ -191,3 +191,28 @@ def test_sliding_variable_is_velocity_minus_reference(name):
     sl = c.reference(v, np.array([21.0]), terms, ref)
     np.testing.assert_allclose(sl.s_hat, v - sl.dq_r, atol=1e-9)
     np.testing.assert_allclose(sl.Jp @ terms.J + sl.Jm, np.eye(2), atol=1e-12)
+
+
+OBSERVERS = {
+    "nno": None,  # the paper's (the preset's)
+    "oracle": ORACLE,
+    "hgo": {"type": "hgo", "alpha1": 3.0, "alpha2": 2.0, "eps": 0.002, "model_term": False},
+    "hgo-model-ramp": {"type": "hgo", "model_term": True, "anti_peaking": {"type": "ramp"}},
+    "hgo-saturation": {"type": "hgo", "anti_peaking": {"type": "saturation", "v_max": 5.0}},
+    "fd": {"type": "fd"},
+}
+
+
+@pytest.mark.parametrize("observer", list(OBSERVERS))
+@pytest.mark.parametrize("controller", list(BASE))
+def test_every_observer_runs_with_every_controller(observer, controller):
+    """0.3 s of every pairing runs through, finite and without divergence.
+
+    (The HGO with the model term is a poor choice here, the nominal model being 50 % off:
+    with the gain ramp it loses contact for a while. It must still run.)
+    """
+    sim = paper_sim(OBSERVERS[observer], BASE[controller], 0.3)
+    res = sim.run()
+    assert res.diverged is None
+    assert res.steps == 300
+    assert np.all(np.isfinite(res.arrays["tau"])) and np.all(np.isfinite(res.arrays["v_hat"]))

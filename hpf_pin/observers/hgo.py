@@ -7,7 +7,9 @@ so this is the standard Khalil-type high-gain observer of its class, per joint:
     dv^/dt = (alpha2/eps^2) (q - q^) [+ M0^-1(q) (tau - tau_e - C0(q, v^) v^ - G0(q))]
 
 with s^2 + alpha1 s + alpha2 Hurwitz (alpha1, alpha2 > 0); the bracketed model term is
-optional (``model_term``). A high-gain observer peaks at start-up when q^(0) != q(0).
+optional (``model_term``, off by default: with a poor nominal model its error enters v^
+as a bias of about eps (alpha1/alpha2) times the acceleration error; on the paper's
+scenario, whose nominal masses are 20 to 50 % off, it makes the HGO several times worse). A high-gain observer peaks at start-up when q^(0) != q(0).
 Two cures (``anti_peaking``):
 
 - ``ramp``: eps = 1/R(t), R growing linearly from 1/eps0 to 1/eps over ``t_ramp``;
@@ -51,13 +53,13 @@ class EstimateSaturation(Strict):
 
 
 class HGOConfig(Strict):
-    """Gains of the HGO; defaults are the typical alpha1 = 9, alpha2 = 6, eps = 0.01."""
+    """Gains of the HGO; defaults are the typical alpha1 = 9, alpha2 = 6, eps = 0.01, no model term."""
 
     type: Literal["hgo"] = "hgo"
     alpha1: Gain = 9.0  # [-]
     alpha2: Gain = 6.0  # [-]
     eps: Num = Field(0.01, gt=0)  # [s] final eps
-    model_term: bool = True  # add M0^-1 (tau - tau_e - C0 v^ - G0)
+    model_term: bool = False  # add M0^-1 (tau - tau_e - C0 v^ - G0)
     anti_peaking: Optional[Union[GainRamp, EstimateSaturation]] = Field(None, discriminator="type")
     q_hat0: Vec | None = None  # [rad]; default: the measured q(0)
     v_hat0: Vec | None = None  # [rad/s]; default: zero
