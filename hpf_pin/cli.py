@@ -1,6 +1,7 @@
 """The ``hpf-pin`` command line.
 
     hpf-pin run [CONFIG] [--out DIR] [--duration S] [--viz [--zmq-url URL] [--viz-rate N] [--viz-wait]]
+    hpf-pin compare CONFIG [--out DIR] [--duration S] [--workers N]
     hpf-pin inspect [CONFIG]
     hpf-pin view DIR [--html FILE] [--zmq-url URL] [--fps N]
     hpf-pin serve
@@ -225,6 +226,26 @@ def _positive(text: str) -> float:
     return x
 
 
+def _cmd_compare(args) -> int:
+    from .compare import run_comparison
+    from .config import load_comparison
+
+    overrides = {"simulation.duration": args.duration} if args.duration is not None else None
+    cmp = load_comparison(args.config, overrides)
+    out = Path(args.out) if args.out else Path("runs") / cmp.name
+    names = ", ".join(c.name for c in cmp.scenarios)
+    print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) with {args.workers} workers",
+          file=sys.stderr)
+    entries = run_comparison(cmp, out, workers=args.workers)
+    print((out / "comparison.md").read_text())
+    print(f"wrote {out}/comparison.json, {out}/comparison.md, {out}/figure.png and {out}/<run>/log.npz")
+    diverged = [e["name"] for e in entries if e.get("diverged")]
+    if diverged:
+        print(f"hpf-pin: error: runs diverged: {', '.join(diverged)}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hpf-pin", description="Observer-based hybrid position/force control on URDF arms")
     sub = p.add_subparsers(dest="command", required=True)
@@ -256,6 +277,13 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("serve", help="run a meshcat server in the foreground, for --zmq-url")
     s.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     s.set_defaults(func=_cmd_serve)
+
+    c = sub.add_parser("compare", help="run several methods on one scenario and compare them")
+    c.add_argument("config", help="comparison YAML (a scenario plus runs:), e.g. configs/paper_case1.yaml")
+    c.add_argument("--out", help="output folder (default: runs/<name>)")
+    c.add_argument("--duration", type=float, help="override simulation.duration [s] of every run")
+    c.add_argument("--workers", type=int, default=2, help="parallel processes (default: 2)")
+    c.set_defaults(func=_cmd_compare)
     return p
 
 
