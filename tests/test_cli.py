@@ -52,7 +52,7 @@ def test_missing_config_file(tmp_path, capsys):
 def test_divergence_stops_with_message_and_keeps_the_log(tmp_path, capsys):
     d = yaml.safe_load((CONFIGS / "paper_two_link.yaml").read_text())
     d["robot"]["urdf"] = str(CONFIGS.parent / "robots" / "two_link.urdf")
-    d["controller"]["K_d"] = -2000.0  # destabilising
+    d["observer"]["K2"] = 4.0e6  # K2 dt^2 = 4: the discrete observer is unstable
     (tmp_path / "c.yaml").write_text(yaml.safe_dump(d))
     out = tmp_path / "o"
     rc = main(["run", str(tmp_path / "c.yaml"), "--out", str(out), "--duration", "3", "--no-progress"])

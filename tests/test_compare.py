@@ -13,7 +13,7 @@ from hpf_pin.compare import chatter, evaluate_claims, settling_time
 from hpf_pin.config import CONFIG_DIR, load_comparison, parse_comparison, parse_config
 from hpf_pin.errors import ConfigError
 
-from _loop import _paper
+from ._loop import _paper
 
 
 def test_compare_writes_its_files(tmp_path):

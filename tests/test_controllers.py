@@ -17,7 +17,7 @@ import hpf_pin.controllers.nnbrhfpc as nnbrhfpc_mod
 from hpf_pin.controllers.hybrid import HybridController
 from hpf_pin.robust import switch
 
-from _loop import errors, paper_sim
+from ._loop import errors, paper_sim
 
 ORACLE = {"type": "oracle"}
 T0, DURATION = 1.0, 2.0  # [s]

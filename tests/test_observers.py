@@ -16,7 +16,7 @@ from hpf_pin.observers import ObserverContext, build_observer
 from hpf_pin.robot import ModelTerms
 from hpf_pin.scenario import build_models
 
-from _loop import _paper
+from ._loop import _paper
 
 DT = 1e-3  # [s]
 A = np.array([0.2, 0.3])  # [rad]
