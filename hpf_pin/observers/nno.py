@@ -15,7 +15,7 @@ from t_k-1 to t_k takes its innovation x~1 from the newest measurement q_k (``in
 current``, the default), so the estimate the controller uses at t_k has seen q_k. With
 ``innovation: previous`` it uses q_k-1: the estimate then lags one period, which is
 harmless on the two-link arm but destabilises the observer-controller loop of a UR5
-(measured: 14 N RMS force error against 0.41 N).
+(measured on configs/ur5_table.yaml: 16 N RMS force error against 0.39 N).
 
 Option beyond the paper: ``model_term: nominal`` feeds the nominal Coriolis and gravity
 forward, M0^-1 (tau - tau_e - C0(x1, x^2) x^2 - G0), so that the network and the robust
