@@ -218,3 +218,15 @@ def test_inspect_prints_the_model_and_the_gain_check(capsys):
     report = inspect_model(parse_config(raw, CONFIGS))
     assert max(j["ratio"] for j in report["joints"]) > 2  # flagged: the wrist would be unstable
     assert "UNSTABLE" in capsys.readouterr().out
+
+
+def test_ur5_needs_the_newest_measurement_in_the_observer():
+    """With x~1 from q_k-1 the estimate lags a period and the UR5's loop oscillates."""
+    out = {}
+    for innovation in ("current", "previous"):
+        cfg = _short("ur5_table.yaml", 1.0)
+        data = cfg.model_dump(mode="json")
+        data["observer"]["innovation"] = innovation
+        out[innovation] = compute_metrics(build_scenario(parse_config(data, cfg.base_dir)).run())
+    assert (out["previous"]["rms_velocity_estimation_error_full"]
+            > 10 * out["current"]["rms_velocity_estimation_error_full"])
