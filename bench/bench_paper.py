@@ -31,7 +31,7 @@ def bare_loop(sim, steps: int) -> float:
     plant = sim.plant
     pm, pd, fid = plant._model, plant.robot.model.createData(), plant._fid
     nom = sim.nominal
-    nm, nd, nfid = nom.model, nom.model.createData(), nom.ee_frame_id
+    nm, nd = nom.model, nom.model.createData()
     km, kd, kfid = sim.kinematics.model, sim.kinematics.model.createData(), sim.kinematics.ee_frame_id
     LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     q, v, u = plant.q0.copy(), np.zeros(plant.robot.n), np.zeros(plant.robot.n)

@@ -10,7 +10,7 @@ the plant; the true velocity is kept for logging and for the oracle observer.
 
 from __future__ import annotations
 
-from typing import Literal, Optional, Sequence
+from typing import Literal, Optional
 
 import numpy as np
 import pinocchio as pin

@@ -20,7 +20,7 @@ from pydantic import Field
 from .errors import ConfigError
 from .schema import Num, Strict
 
-__all__ = ["RBFNetwork", "RBFConfig", "build_rbf"]
+__all__ = ["RBFNetwork", "RBFConfig", "build_rbf", "rbf_for"]
 
 
 class RBFNetwork:
@@ -123,3 +123,8 @@ def build_rbf(cfg: RBFConfig, lower: np.ndarray, upper: np.ndarray, field: str) 
         raise ConfigError(f"{field}.v_range: expected one [low, high] or {n} of them")
     return RBFNetwork.from_ranges(np.vstack([q_ranges, v_ranges]), cfg.nodes, cfg.width,
                                   layout=cfg.layout, seed=cfg.seed, per_input=cfg.per_input)
+
+
+def rbf_for(cfg: RBFConfig, robot, field: str) -> RBFNetwork:
+    """The network of ``cfg`` on the inputs (q, v) of ``robot`` (a RobotModel), within its joint limits."""
+    return build_rbf(cfg, robot.model.lowerPositionLimit, robot.model.upperPositionLimit, field)

@@ -27,7 +27,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..rbf import RBFConfig, build_rbf
+from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
 from ..robust import RobustConfig, switch
 from ..schema import Gain, Num, as_vector
@@ -56,8 +56,7 @@ class HPFTC(HybridController):
         robot = ctx.nominal
         self.rho = as_vector(cfg.rho, self.n, "controller.rho")
         self.gamma = float(cfg.gamma)
-        self.net = build_rbf(cfg.rbf, robot.model.lowerPositionLimit, robot.model.upperPositionLimit,
-                             "controller.rbf")
+        self.net = rbf_for(cfg.rbf, robot, "controller.rbf")
 
     def reset(self) -> None:
         self.W = np.zeros((self.net.N, self.n))

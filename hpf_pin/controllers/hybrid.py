@@ -33,7 +33,8 @@ from ..robot import ModelTerms
 from ..schema import Gain, Num, Strict, as_vector
 from .base import Controller, ControllerContext, Reference
 
-__all__ = ["HybridGains", "HybridReference", "SlidingTerms", "HybridController", "positive_vector"]
+__all__ = ["HybridGains", "HybridReference", "SlidingTerms", "HybridController", "positive_vector",
+           "nonnegative_vector"]
 
 
 class HybridGains(Strict):
@@ -68,6 +69,14 @@ def positive_vector(value, size: int, field: str) -> np.ndarray:
     a = as_vector(value, size, field)
     if not np.all(a > 0.0):
         raise ConfigError(f"{field}: must be > 0, got {a.tolist()}")
+    return a
+
+
+def nonnegative_vector(value, size: int, field: str) -> np.ndarray:
+    """``as_vector`` that also requires every component >= 0."""
+    a = as_vector(value, size, field)
+    if np.any(a < 0.0):
+        raise ConfigError(f"{field}: must be >= 0, got {a.tolist()}")
     return a
 
 

@@ -29,13 +29,12 @@ from typing import Literal, Optional
 import numpy as np
 from pydantic import Field
 
-from ..errors import ConfigError
-from ..rbf import RBFConfig, build_rbf
+from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
 from ..robust import RobustConfig, switch
-from ..schema import Gain, Num, as_vector
+from ..schema import Gain, Num
 from .base import ControllerContext, Reference
-from .hybrid import HybridController, HybridGains, SlidingTerms
+from .hybrid import HybridController, HybridGains, SlidingTerms, nonnegative_vector
 
 __all__ = ["IHPFCConfig", "IHPFC"]
 
@@ -61,15 +60,12 @@ class IHPFC(HybridController):
 
     def _init(self, cfg: IHPFCConfig, ctx: ControllerContext) -> None:
         robot = ctx.nominal
-        self.K_f = as_vector(cfg.K_f, self.s, "controller.K_f")
-        if np.any(self.K_f < 0):
-            raise ConfigError(f"controller.K_f: must be >= 0, got {self.K_f.tolist()}")
+        self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")
         self.gamma = float(cfg.gamma)
         self.kappa = float(cfg.kappa)
         self.gamma_delta = float(cfg.gamma_delta)
         self.delta_max = np.inf if cfg.delta_max is None else float(cfg.delta_max)
-        self.net = build_rbf(cfg.rbf, robot.model.lowerPositionLimit, robot.model.upperPositionLimit,
-                             "controller.rbf")
+        self.net = rbf_for(cfg.rbf, robot, "controller.rbf")
 
     def reset(self) -> None:
         self.W = np.zeros((self.net.N, self.n))

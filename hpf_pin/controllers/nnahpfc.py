@@ -32,11 +32,10 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..errors import ConfigError
 from ..robot import ModelTerms
 from ..schema import Gain, Num, as_vector
 from .base import ControllerContext, Reference
-from .hybrid import HybridController, HybridGains, SlidingTerms
+from .hybrid import HybridController, HybridGains, SlidingTerms, nonnegative_vector
 
 __all__ = ["NNAHPFCConfig", "NNAHPFC"]
 
@@ -64,9 +63,7 @@ class NNAHPFC(HybridController):
 
     def _init(self, cfg: NNAHPFCConfig, ctx: ControllerContext) -> None:
         n = self.n
-        self.K_f = as_vector(cfg.K_f, self.s, "controller.K_f")
-        if np.any(self.K_f < 0):
-            raise ConfigError(f"controller.K_f: must be >= 0, got {self.K_f.tolist()}")
+        self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")
         self.c = as_vector(cfg.input_scale, 4 * n, "controller.input_scale")
         self.L = int(cfg.hidden)
         self.F_W, self.G_V = float(cfg.F_W), float(cfg.G_V)

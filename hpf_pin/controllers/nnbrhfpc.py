@@ -23,13 +23,12 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..errors import ConfigError
-from ..rbf import RBFConfig, build_rbf
+from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
 from ..robust import RobustConfig, switch
 from ..schema import Gain, Num, as_vector
 from .base import ControllerContext, Reference
-from .hybrid import HybridController, HybridGains, SlidingTerms
+from .hybrid import HybridController, HybridGains, SlidingTerms, nonnegative_vector
 
 __all__ = ["NNBRHFPCConfig", "NNBRHFPC"]
 
@@ -53,14 +52,11 @@ class NNBRHFPC(HybridController):
 
     def _init(self, cfg: NNBRHFPCConfig, ctx: ControllerContext) -> None:
         robot = ctx.nominal
-        self.K_f = as_vector(cfg.K_f, self.s, "controller.K_f")
-        if np.any(self.K_f < 0):
-            raise ConfigError(f"controller.K_f: must be >= 0, got {self.K_f.tolist()}")
+        self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")
         self.rho = as_vector(cfg.rho, self.n, "controller.rho")
         self.gamma = float(cfg.gamma)
         self.sigma = float(cfg.sigma)
-        self.net = build_rbf(cfg.rbf, robot.model.lowerPositionLimit, robot.model.upperPositionLimit,
-                             "controller.rbf")
+        self.net = rbf_for(cfg.rbf, robot, "controller.rbf")
 
     def reset(self) -> None:
         self.W = np.zeros((self.net.N, self.n))

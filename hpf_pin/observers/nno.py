@@ -30,7 +30,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..rbf import RBFConfig, build_rbf
+from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
 from ..robust import RobustConfig, switch
 from ..schema import Gain, Num, Strict, Vec, as_vector
@@ -74,8 +74,7 @@ class NNObserver(Observer):
         self.psi_M = float(cfg.psi_M)
         self._nominal_term = cfg.model_term == "nominal"
         self._current = cfg.innovation == "current"
-        self.net = build_rbf(cfg.rbf, robot.model.lowerPositionLimit, robot.model.upperPositionLimit,
-                             "observer.rbf")
+        self.net = rbf_for(cfg.rbf, robot, "observer.rbf")
         self.x1_0 = as_vector(ctx.q0 if cfg.q_hat0 is None else cfg.q_hat0, n, "observer.q_hat0")
         self.x2_0 = as_vector(0.0 if cfg.v_hat0 is None else cfg.v_hat0, n, "observer.v_hat0")
         self._xin = np.zeros(2 * n)
