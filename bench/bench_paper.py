@@ -29,7 +29,7 @@ def bare_loop(sim, steps: int) -> float:
     (joint Jacobians, frame placement, frame Jacobian, ABA) plus one period of model terms
     (CRBA, Coriolis matrix, gravity, Jacobian time variation, frame Jacobians)."""
     plant = sim.plant
-    pm, pd, fid = plant._model, plant.robot.model.createData(), plant._fid
+    pm, pd, fid = plant._model, plant.robot.model.createData(), plant.robot.ee_frame_id
     nom = sim.nominal
     nm, nd = nom.model, nom.model.createData()
     km, kd, kfid = sim.kinematics.model, sim.kinematics.model.createData(), sim.kinematics.ee_frame_id

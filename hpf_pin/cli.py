@@ -59,6 +59,7 @@ def save_run(result, cfg, out: Path, figure: bool = True) -> dict:
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     data = cfg.model_dump(mode="json", exclude={"base_dir"})
     data["robot"]["urdf"] = str(cfg.urdf_path().resolve())
+    data["robot"]["name"] = None  # the saved config names the resolved file
     (out / "config.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     if figure and result.steps > 1:
         from .plots import plot_runs
@@ -104,7 +105,8 @@ def _cmd_run(args) -> int:
     _print_metrics(metrics)
     for msg in metrics.get("warnings", []):
         print(f"hpf-pin: warning: {msg}", file=sys.stderr)
-    print(f"wrote {out}/metrics.json, {out}/log.npz" + ("" if args.no_figure else f", {out}/figure.png"))
+    wrote_figure = not args.no_figure and result.steps > 1
+    print(f"wrote {out}/metrics.json, {out}/log.npz" + (f", {out}/figure.png" if wrote_figure else ""))
     if view is not None:
         print(f"hpf-pin: viewer drew {view.frames} frames in {view.draw_time:.2f} s; replay with: hpf-pin view {out}",
               file=sys.stderr)

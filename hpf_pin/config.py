@@ -228,9 +228,15 @@ def _format_errors(err: ValidationError, source: str) -> str:
     return f"{source}: " + "; ".join(parts)
 
 
-_UNION_TAGS = {"constant", "ramp", "sine", "piecewise_linear", "exp_rise", "triangle",
-               "stiffness", "plane", "nno", "oracle", "hpftc", "hgo", "fd",
-               "ihpfc", "nnbrhfpc", "nnahpfc", "raibert_craig"}
+def _tags(annotated) -> set[str]:
+    """The ``type`` values of a discriminated union (pydantic names its errors by them)."""
+    from typing import get_args
+
+    union = get_args(annotated)[0]
+    return {m.model_fields["type"].default for m in get_args(union)}
+
+
+_UNION_TAGS = _tags(TrajectorySpec) | _tags(EnvironmentConfig) | _tags(ObserverConfig) | _tags(ControllerConfig)
 
 
 def parse_config(data: dict, base_dir: str | Path = ".", source: str = "config") -> ScenarioConfig:
@@ -252,13 +258,19 @@ def _read_yaml(path: str | Path, overrides: Optional[dict]) -> tuple[Path, objec
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r} does not exist")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a text (UTF-8) file") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML: {str(exc).splitlines()[0]}") from None
     if overrides and isinstance(data, dict):
         for key, value in overrides.items():
             section, _, field = key.partition(".")
-            data.setdefault(section, {})[field] = value
+            if data.get(section) is None:
+                data[section] = {}
+            if not isinstance(data[section], dict):
+                raise ConfigError(f"{path}: {section}: must be a mapping, got {type(data[section]).__name__}")
+            data[section][field] = value
     return path, data
 
 

@@ -2,7 +2,8 @@
 
 Each measure is computed over t >= settle_time and, with the suffix ``_full``, over the
 whole run. Vector errors are reduced with the Euclidean norm at each instant; the
-position error is taken in the position-controlled subspace, K- (X - X_d).
+position error is taken in the position-controlled subspace, K- (X - X_d) (its position
+rows; a pose task adds ``rms_orientation_error`` [rad] for the rotation rows).
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ METRIC_UNITS = {
 
 
 def _norms(a: np.ndarray) -> np.ndarray:
+    if len(a) == 0:
+        return np.zeros(0)
     return np.linalg.norm(a.reshape(len(a), -1), axis=1)
 
 
@@ -35,13 +38,21 @@ def _max(x: np.ndarray):
 
 
 def error_signals(arrays: dict, K_minus: np.ndarray) -> dict[str, np.ndarray]:
-    """Per-instant error norms: force [N], position [m], velocity and position estimation."""
-    return {
+    """Per-instant error norms: force [N], position [m], velocity and position estimation.
+
+    A pose task (m = 6) splits K- (X - X_d) into its position rows [m] and its
+    orientation rows [rad] ("orientation").
+    """
+    e_X = (arrays["X"] - arrays["X_d"]) @ K_minus.T
+    out = {
         "force": _norms(arrays["F"] - arrays["F_d"]),
-        "position": _norms((arrays["X"] - arrays["X_d"]) @ K_minus.T),
+        "position": _norms(e_X[:, :3]),
         "velocity_estimation": _norms(arrays["v"] - arrays["v_hat"]),
         "position_estimation": _norms(arrays["q"] - arrays["q_hat"]),
     }
+    if e_X.shape[1] == 6:
+        out["orientation"] = _norms(e_X[:, 3:])
+    return out
 
 
 def contact_time(arrays: dict):
@@ -66,6 +77,8 @@ def compute_metrics(result) -> dict:
         out["max_position_error" + suffix] = _max(e["position"][mask])
         out["rms_velocity_estimation_error" + suffix] = _rms(e["velocity_estimation"][mask])
         out["rms_position_estimation_error" + suffix] = _rms(e["position_estimation"][mask])
+        if "orientation" in e:
+            out["rms_orientation_error" + suffix] = _rms(e["orientation"][mask])  # [rad]
     out["settle_time"] = result.settle_time
     out["window_start"] = float(start) if np.isfinite(start) else None  # [s]
     out["contact_time"] = t_contact  # [s]

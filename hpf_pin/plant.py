@@ -49,28 +49,19 @@ class Plant:
         self.v0 = np.asarray(v0, float).copy()
         self._model = robot.model
         self._data = robot.model.createData()  # the plant's own data
-        self._fid = robot.ee_frame_id
-        self._rows = robot._rows
-        self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        self._pose = robot.task == "pose"
         self.reset()
 
     def reset(self) -> None:
         self.t = 0.0
         self.q = self.q0.copy()
         self.v = self.v0.copy()
+        self._measured = None  # contact at the current state, valid until the state moves
 
     # ------------------------------------------------------------ physics
     def contact(self, q: np.ndarray, v: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(X, J, F_e [N]) at (q, v) in the task coordinates of the robot model."""
-        model, data = self._model, self._data
-        pin.computeJointJacobians(model, data, q)
-        oMf = pin.updateFramePlacement(model, data, self._fid)
-        if self._pose:
-            X, J = self.robot._pose(oMf, pin.getFrameJacobian(model, data, self._fid, self._ref))
-        else:
-            X = oMf.translation[self._rows]
-            J = pin.getFrameJacobian(model, data, self._fid, self._ref)[self._rows]
+        pin.computeJointJacobians(self._model, self._data, q)
+        X, J = self.robot.task_from(self._data)
         dX = None if (v is None or self.env.D_e is None) else J @ v
         return X, J, self.env.wrench(X, dX)
 
@@ -78,7 +69,7 @@ class Plant:
         """External disturbance tau_d(t) [N m]."""
         if self.disturbance is None:
             return 0.0
-        return self.disturbance(t)[0]
+        return self.disturbance.value(t)
 
     def friction(self, v: np.ndarray) -> np.ndarray:
         """F_n(v) [N m]: viscous plus Coulomb."""
@@ -87,9 +78,9 @@ class Plant:
             f = f + self.coulomb * np.sign(v)
         return f
 
-    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """ddq [rad/s^2] from Eq. (1)."""
-        _, J, F_e = self.contact(q, v)
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, contact=None) -> np.ndarray:
+        """ddq [rad/s^2] from Eq. (1); ``contact`` = (X, J, F_e) at (q, v) if already known."""
+        _, J, F_e = self.contact(q, v) if contact is None else contact
         u = tau - J.T @ F_e - self.friction(v) - self.tau_d(t)
         return pin.aba(self._model, self._data, q, v, u).copy()
 
@@ -98,9 +89,10 @@ class Plant:
         h = dt / self.substeps
         q, v, t = self.q, self.v, self.t
         f = self.acceleration
+        known, self._measured = self._measured, None  # the contact at the current state, from measure()
         for _ in range(self.substeps):
             if self.integrator == "rk4":
-                a1 = f(t, q, v, tau)
+                a1 = f(t, q, v, tau, known)
                 q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
                 a2 = f(t + 0.5 * h, q2, v2, tau)
                 q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
@@ -110,15 +102,17 @@ class Plant:
                 q = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
                 v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             else:
-                v = v + h * f(t, q, v, tau)
+                v = v + h * f(t, q, v, tau, known)
                 q = q + h * v
+            known = None
             t += h
         self.q, self.v, self.t = q, v, t
 
     # -------------------------------------------------------- measurements
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
         """What leaves the plant: (q [rad], F_e [N])."""
-        return self.q.copy(), self.contact(self.q, self.v)[2]
+        self._measured = self.contact(self.q, self.v)
+        return self.q.copy(), self._measured[2]
 
     def true_velocity(self) -> np.ndarray:
         return self.v.copy()

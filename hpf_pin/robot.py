@@ -1,7 +1,8 @@
 """A serial arm loaded from a URDF through Pinocchio: M, C, G, X, J and dJ/dt.
 
-Every model quantity comes from Pinocchio. The hot loop calls :meth:`RobotModel.terms`
-once per control period; the single-quantity methods are for tests and tools.
+Every model quantity comes from Pinocchio. The hot loop calls :meth:`RobotModel.dynamics`
+and :meth:`RobotModel.kinematics` once per control period (:meth:`RobotModel.terms` is
+both); the single-quantity methods are for tests and tools.
 """
 
 from __future__ import annotations
@@ -148,19 +149,22 @@ class RobotModel:
         G = pin.computeGeneralizedGravity(model, data, q).copy()
         return M, C, G
 
-    def kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(X, J, dJ/dt) of the task at (q, v); X in [m] (and [rad] for a pose task)."""
-        model, data, fid, rows = self.model, self.data, self.ee_frame_id, self._rows
+    def kinematics(self, q: np.ndarray, v: np.ndarray, with_dJ: bool = True):
+        """(X, J, dJ/dt) of the task at (q, v); X in [m] (and [rad] for a pose task).
+
+        With ``with_dJ=False`` the derivative is skipped and returned as None.
+        """
+        model, data, fid = self.model, self.data, self.ee_frame_id
+        if not with_dJ:
+            pin.computeJointJacobians(model, data, q)
+            X, J = self.task_from(data)
+            return X, J, None
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        oMf = pin.updateFramePlacement(model, data, fid)
+        X, J = self.task_from(data)
+        dJ6 = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)
         if self.task == "position":
-            X = oMf.translation[rows]
-            J = pin.getFrameJacobian(model, data, fid, self._ref)[rows]
-            dJ = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)[rows]
-            return X, J, dJ
-        J6 = pin.getFrameJacobian(model, data, fid, self._ref)
-        dJ_v = pin.getFrameJacobianTimeVariation(model, data, fid, self._ref)[:3]
-        X, J = self._pose(oMf, J6)
+            return X, J, dJ6[self._rows]
+        dJ_v = dJ6[:3]
         # the rotation rows' derivative by a central difference along v (used only
         # by jdot_feedforward); the position rows are analytic
         eps = 1e-6 / max(1.0, float(np.max(np.abs(v))))
@@ -168,6 +172,14 @@ class RobotModel:
         Jm = self._pose_jacobian(q - eps * v)
         dJ = np.vstack([dJ_v, (Jp[3:] - Jm[3:]) / (2 * eps)])
         return X, J, dJ
+
+    def task_from(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+        """(X, J) of the task from a ``data`` whose joint Jacobians are computed at q."""
+        oMf = pin.updateFramePlacement(self.model, data, self.ee_frame_id)
+        J6 = pin.getFrameJacobian(self.model, data, self.ee_frame_id, self._ref)
+        if self.task == "position":
+            return oMf.translation[self._rows], J6[self._rows]
+        return self._pose(oMf, J6)
 
     def _pose(self, oMf: pin.SE3, J6: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         E = oMf.rotation @ self.R_ref.T

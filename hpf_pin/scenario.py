@@ -98,6 +98,10 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
     models = build_models(cfg)
     robot = models.actual
     n, m = robot.n, robot.m
+    if m > n:
+        what = "robot.task: pose" if robot.task == "pose" else f"robot.task_axes: {list(robot.task_axes)}"
+        raise ConfigError(f"{what} asks for m = {m} task dimensions of an arm with n = {n} joints; "
+                          f"m must be at most n")
     q0 = as_vector(cfg.robot.q0, n, "robot.q0")
     v0 = as_vector(0.0 if cfg.robot.v0 is None else cfg.robot.v0, n, "robot.v0")
     env = build_environment(cfg, m)

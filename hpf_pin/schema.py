@@ -12,7 +12,7 @@ import operator
 from typing import Annotated, Any, Sequence, Union
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict
+from pydantic import AllowInfNan, BaseModel, BeforeValidator, ConfigDict
 
 from .errors import ConfigError
 
@@ -57,7 +57,7 @@ def _to_number(v: Any) -> Any:
     return v
 
 
-Num = Annotated[float, BeforeValidator(_to_number)]
+Num = Annotated[float, BeforeValidator(_to_number), AllowInfNan(False)]  # finite
 Vec = list[Num]
 Gain = Union[Num, list[Num]]  # a scalar (same for every component) or one per component
 
@@ -73,8 +73,10 @@ def as_vector(value: Union[float, Sequence[float]], size: int, field: str) -> np
     a = np.asarray(value, dtype=float)
     if a.ndim == 0:
         return np.full(size, float(a))
+    if a.shape == (1,):
+        return np.full(size, float(a[0]))
     if a.shape != (size,):
-        raise ConfigError(f"{field}: expected 1 or {size} values, got {a.size}")
+        raise ConfigError(f"{field}: expected a scalar or {size} values, got {a.size}")
     return a.copy()
 
 

@@ -124,6 +124,7 @@ class Simulation:
                   "tau_cmd": (n,), "X": (m,), "X_d": (m,), "F": (s,), "F_d": (s,), "F_e": (m,), "s_hat": (n,),
                   "manipulability": ()}
         lim, clip = self.effort_limit, self.clip_torque
+        with_dJ = bool(getattr(self.controller, "needs_jdot", True))  # dJ only for those that use it
         warned_singular = warned_limit = False
         warnings_: list[str] = []
         log = {k: np.full((N,) + sh, np.nan) for k, sh in shapes.items()}
@@ -150,7 +151,7 @@ class Simulation:
                 q_hat, v_hat = obs.observe(q)
                 c1b = clock()
                 M, C, G = nominal.dynamics(q, v_hat)
-                X, J, dJ = kin.kinematics(q, v_hat)
+                X, J, dJ = kin.kinematics(q, v_hat, with_dJ)
                 terms = ModelTerms(M, C, G, X, J, dJ)
                 F = env.force(F_e)
                 tau_e = J.T @ F_e
@@ -174,7 +175,7 @@ class Simulation:
                 log["F_d"][k] = ref.F_d
                 log["F_e"][k] = F_e
                 log["s_hat"][k] = getattr(ctrl, "s_hat", np.nan)
-                w = log["manipulability"][k] = np.sqrt(max(np.linalg.det(J @ J.T), 0.0))
+                w = log["manipulability"][k] = kin.manipulability(J)
                 if w < self.singularity_threshold and not warned_singular:
                     warned_singular = True
                     warnings_.append(f"near a singularity at t = {t:.3f} s: manipulability {w:.2e} "
@@ -185,8 +186,9 @@ class Simulation:
                     warnings_.append(f"torque limit hit at t = {t:.3f} s: joint {j + 1} asks "
                                      f"{tau_cmd[j]:.1f} N m, limit {lim[j]:g} N m"
                                      + (" (clipped)" if clip else " (not clipped)"))
-                if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(v_hat))):
-                    raise DivergenceError(f"non-finite torque or velocity estimate at t = {t:.3f} s", t, k)
+                if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(v_hat))) or np.max(np.abs(v_hat)) > vmax:
+                    raise DivergenceError(f"non-finite torque, or velocity estimate above {vmax:g} rad/s, "
+                                          f"at t = {t:.3f} s", t, k)
                 c4 = clock()
                 obs.advance(q, tau, tau_e, terms)
                 c5 = clock()
@@ -203,16 +205,19 @@ class Simulation:
                     t_ctrl += c3 - c2
                 if on_step is not None:
                     on_step(k, log)
-                if bar is not None and k % 200 == 0:
-                    bar.update(200 if k else 1)
+                if bar is not None and k % 200 == 199:
+                    bar.update(k + 1 - bar.n)
             k = N
         except DivergenceError as exc:
             diverged = str(exc)
             k = min(exc.step, N)  # rows before the failure are complete
+        except (np.linalg.LinAlgError, FloatingPointError) as exc:
+            diverged = f"numerical failure at t = {k * dt:.3f} s: {exc}"  # rows before step k are complete
         except KeyboardInterrupt:
             interrupted = True  # rows before step k are complete
         finally:
             if bar is not None:
+                bar.update(k - bar.n)
                 bar.close()
         wall = clock() - start
         arrays = {key: a[:k] for key, a in log.items()}

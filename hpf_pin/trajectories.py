@@ -129,13 +129,15 @@ class VectorTrajectory:
     def __init__(self, components: Sequence[Trajectory]):
         self.components = list(components)
         self.dim = len(self.components)
-        self._out = np.zeros((3, self.dim))
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        out = np.empty((3, self.dim))
-        for i, c in enumerate(self.components):
-            out[:, i] = c(t)
-        return out[0], out[1], out[2]
+        """(p, dp/dt, d2p/dt2) at t [s], each of shape (dim,)."""
+        p, dp, ddp = zip(*(c(t) for c in self.components))
+        return np.array(p), np.array(dp), np.array(ddp)
+
+    def value(self, t: float) -> np.ndarray:
+        """p(t) alone, shape (dim,)."""
+        return np.array([c(t)[0] for c in self.components])
 
     def sample(self, t: np.ndarray) -> np.ndarray:
         """Positions at the times t, shape (len(t), dim)."""

@@ -80,6 +80,13 @@ def test_task_jacobian_and_derivative_by_finite_differences(arm):
         assert np.allclose(J, J_fd, atol=1e-6)
         dJ_fd = (arm.jacobian(q + eps * v) - arm.jacobian(q - eps * v)) / (2 * eps)
         assert np.allclose(dJ, dJ_fd, atol=1e-4)
+        # independently of any Jacobian code: along q(t) = q + v t + a t^2 / 2,
+        # d2X/dt2 = J a + dJ v, with d2X/dt2 from second differences of X = L(q)
+        a = np.random.default_rng(2).normal(size=arm.n)
+        h = 1e-4
+        Xs = [arm.ee_position(q + v * s + 0.5 * a * s * s) for s in (-h, 0.0, h)]
+        ddX = (Xs[0] - 2 * Xs[1] + Xs[2]) / (h * h)
+        assert np.allclose(ddX, J @ a + dJ @ v, atol=2e-4)
 
 
 def test_null_space_projector_identities(arm):

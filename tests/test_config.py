@@ -44,7 +44,7 @@ def test_unknown_key_is_named():
 
 
 def test_wrong_gain_shape_is_named():
-    with pytest.raises(ConfigError, match=r"observer\.K1: expected 1 or 2 values, got 3"):
+    with pytest.raises(ConfigError, match=r"observer\.K1: expected a scalar or 2 values, got 3"):
         _build(lambda d: d["observer"].update(K1=[1, 2, 3]))
 
 

@@ -196,7 +196,7 @@ def test_sliding_variable_is_velocity_minus_reference(name):
     eq40 = sl.Jp @ (env.K_plus @ E_F + env.K_minus @ E_X) + sl.Jm @ (v - ref.dx_d)
     np.testing.assert_allclose(sl.s_hat, eq40, atol=1e-9)
     np.testing.assert_allclose(sl.s_hat, v - sl.dq_r, atol=1e-9)
-    np.testing.assert_allclose(sl.Jp @ terms.J + sl.Jm, np.eye(2), atol=1e-12)
+    np.testing.assert_allclose(terms.J @ sl.Jm, 0.0, atol=1e-9)  # J J- = 0
 
 
 OBSERVERS = {

@@ -14,7 +14,9 @@ def _check_identities(env: ContactEnvironment, rank: int):
     assert s == rank
     assert env.K.shape == (s, m) and np.linalg.matrix_rank(env.K) == s
     assert np.allclose(env.K @ env.K_plus, np.eye(s), atol=1e-10)  # K K+ = I_s
-    assert np.allclose(env.K_plus @ env.K + env.K_minus, np.eye(m), atol=1e-10)  # Eq. (30)
+    assert np.allclose(env.K_plus, np.linalg.pinv(env.K), atol=1e-12)  # K+ is the pseudo-inverse
+    assert np.allclose((env.K_plus @ env.K).T, env.K_plus @ env.K, atol=1e-12)  # an orthogonal projector
+    assert np.allclose(env.K_minus @ env.K_minus.T, env.K_minus, atol=1e-10)  # so is K- (Eq. 30)
     assert np.allclose(env.K_minus @ env.K_minus, env.K_minus, atol=1e-10)  # idempotent
     assert np.allclose(env.K @ env.K_minus, 0, atol=1e-9)  # K K- = 0
     assert np.allclose(env.K_minus @ env.K_plus, 0, atol=1e-10)

@@ -25,7 +25,8 @@ CONTROLLERS = {
     "raibert_craig": (RaibertCraigConfig, RaibertCraig),
 }
 
-ControllerConfig = Annotated[Union[HPFTCConfig, IHPFCConfig, NNBRHFPCConfig, NNAHPFCConfig, RaibertCraigConfig], Field(discriminator="type")]
+#: the config union, derived from the registry
+ControllerConfig = Annotated[Union[tuple(c for c, _ in CONTROLLERS.values())], Field(discriminator="type")]
 
 
 def build_controller(cfg, ctx: ControllerContext) -> Controller:

@@ -41,6 +41,7 @@ class Controller(ABC):
     """One period: ``step`` returns tau [N m] and advances the controller's own state."""
 
     name = "controller"
+    needs_jdot = True  # whether step() reads terms.dJ (else the loop passes None)
 
     @abstractmethod
     def reset(self) -> None:

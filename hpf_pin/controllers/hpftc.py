@@ -63,11 +63,10 @@ class HPFTC(HybridController):
         self.s_hat = np.zeros(self.n)
 
     def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
-        M, C, G = terms.M, terms.C, terms.G
         s_hat = sl.s_hat
         xi = self.net.features(self.net_input(q, v_hat))
         v_c = -self.rho * switch(s_hat, self.cfg.robust)
-        tau = M @ sl.ddq_r + C @ sl.dq_r + G - self.K_d * s_hat + tau_e + xi @ self.W + v_c
+        tau = self.nominal_feedforward(terms, sl) - self.K_d * s_hat + tau_e + xi @ self.W + v_c
         if self.gamma:
             self.W -= (self.dt * self.gamma) * np.outer(xi, s_hat)
         return tau

@@ -139,6 +139,10 @@ class HybridController(Controller):
         self._init(cfg, ctx)
         self.reset()
 
+    @property
+    def needs_jdot(self) -> bool:
+        return bool(self.cfg.jdot_feedforward)
+
     def _init(self, cfg, ctx: ControllerContext) -> None:
         """Parse the method's own gains (called before ``reset``)."""
 

@@ -22,7 +22,8 @@ OBSERVERS = {
     "fd": (FDConfig, FiniteDifferenceObserver),
 }
 
-ObserverConfig = Annotated[Union[NNOConfig, OracleConfig, HGOConfig, FDConfig], Field(discriminator="type")]
+#: the config union, derived from the registry
+ObserverConfig = Annotated[Union[tuple(c for c, _ in OBSERVERS.values())], Field(discriminator="type")]
 
 
 def build_observer(cfg, ctx: ObserverContext) -> Observer:

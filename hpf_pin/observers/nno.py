@@ -30,6 +30,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from ..errors import ConfigError
 from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
 from ..robust import RobustConfig, switch
@@ -75,6 +76,11 @@ class NNObserver(Observer):
         self._nominal_term = cfg.model_term == "nominal"
         self._current = cfg.innovation == "current"
         self.net = rbf_for(cfg.rbf, robot, "observer.rbf")
+        if self.psi_M > 0.0:
+            lam0 = 1.0 / np.linalg.eigvalsh(robot.mass_matrix(np.asarray(ctx.q0, dtype=float)))[-1]
+            if self.psi_M >= lam0:
+                raise ConfigError(f"observer.psi_M: {self.psi_M:g} must be below lambda_min(M0^-1) = {lam0:.4g} "
+                                  "at q0 (Assumption 2), or the robust gain of Eq. (28) is undefined")
         self.x1_0 = as_vector(ctx.q0 if cfg.q_hat0 is None else cfg.q_hat0, n, "observer.q_hat0")
         self.x2_0 = as_vector(0.0 if cfg.v_hat0 is None else cfg.v_hat0, n, "observer.v_hat0")
         self._xin = np.zeros(2 * n)
@@ -117,6 +123,8 @@ class NNObserver(Observer):
         gain = self.rho
         if self.psi_M > 0.0:
             lam = 1.0 / np.linalg.eigvalsh(terms.M)[-1]  # lambda_min(M0^-1)
+            if lam <= self.psi_M:
+                raise FloatingPointError(f"observer.psi_M = {self.psi_M:g} reached lambda_min(M0^-1) = {lam:.4g}")
             gain = gain + self.psi_M * np.linalg.norm(a) / (lam - self.psi_M)
         v_o = gain * switch(x1t, self.cfg.robust)
         dx2 = -self.K1 * self.x2 + self.K2 * x1t + a + xi @ self.W + v_o
