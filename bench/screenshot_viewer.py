@@ -1,10 +1,13 @@
 """Screenshot of the live view of any scenario config, made by the project's own command.
 
-    python bench/screenshot_viewer.py CONFIG OUT.png [--duration S] [--size WxH]
+    python bench/screenshot_viewer.py CONFIG OUT.png [--duration S] [--size WxH] [--budget MS]
 
 Starts a meshcat server, runs ``hpf-pin run CONFIG --viz --zmq-url ...`` against it
-(as fast as it computes), then loads the viewer page in headless Chromium and saves
-what it shows at the end of the run.
+(as fast as it computes), then saves what the viewer shows at the end of the run: the
+server's scene, loaded in headless Chromium as one self-contained page
+(:func:`hpf_pin.screenshot.screenshot_scene`). The live page would get the scene over
+its websocket, which Chromium's virtual time does not wait for, so with a mesh arm
+(UR5) the screenshot would be taken before the scene has arrived.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import tempfile
 from pathlib import Path
 
 from hpf_pin.cli import main as hpf_pin
-from hpf_pin.screenshot import screenshot
+from hpf_pin.screenshot import screenshot_scene
 from hpf_pin.viz import start_server
 
 
@@ -26,7 +29,7 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=None, help="override simulation.duration [s]")
     p.add_argument("--size", default="1000x700", help="WIDTHxHEIGHT [px]")
     p.add_argument("--budget", type=int, default=8000,
-                   help="Chromium's virtual-time budget [ms]; arms with meshes need more")
+                   help="Chromium's virtual-time budget [ms]; it must cover loading the page")
     args = p.parse_args(argv)
     w, h = (int(x) for x in args.size.lower().split("x"))
     server = start_server()
@@ -39,7 +42,7 @@ def main(argv=None) -> int:
             rc = hpf_pin(cmd)
             if rc not in (0, 1):
                 return rc
-        screenshot(server.web_url, args.out, size=(w, h), budget_ms=args.budget)
+        screenshot_scene(server.zmq_url, args.out, size=(w, h), budget_ms=args.budget)
     finally:
         server.close()
     print(f"wrote {args.out}")

@@ -421,10 +421,12 @@ class Scene:
         r = 0.012 * self.reach  # arrow shaft radius [m]
         X_e3 = self.to_world(np.asarray(X_e, dtype=float)[None, :])[0]
         U_s = np.asarray(U_s, dtype=float)
+        self._arrow_tail = np.zeros((0, 3))  # where the arrow of force_ref starts, for the camera
         if U_s.shape[1] == 1:
             n = np.zeros(3)
             n[self.rows] = U_s[:, 0]
             n /= np.linalg.norm(n)
+            self._arrow_tail = (self.base - 0.25 * self.reach * n)[None, :]
             R = self._surface_axes(n)
             # centred on where the tool starts and is asked to go, projected on the plane
             pts = np.vstack([self.base[None, :], self.desired_world])
@@ -511,11 +513,13 @@ class Scene:
         return (tip - d * (h + 0.5 * shaft_len), (1.0, shaft_len, 1.0), tip - d * 0.5 * h, (s, s, s), R)
 
     def set_camera(self):
-        """Centre the view on the arm and the paths; look along the missing axis of a
-        planar task. meshcat's camera always aims at the viewer's origin, so the scene
-        is shifted to put its centre there (and meshcat's grid and axes are hidden)."""
+        """Centre the view on the arm, the paths and the force arrow (as long as at the
+        largest desired force); look along the missing axis of a planar task. meshcat's
+        camera always aims at the viewer's origin, so the scene is shifted to put its
+        centre there (and meshcat's grid and axes are hidden)."""
         joints = [self.data.oMi[j].translation for j in range(1, self.model.njoints)]
-        pts = [np.zeros(3), self.base, np.array(joints)] + ([self.desired_world] if len(self.desired_world) else [])
+        pts = [np.zeros(3), self.base, np.array(joints), self._arrow_tail]
+        pts += [self.desired_world] if len(self.desired_world) else []
         P = np.vstack(pts) @ self.R_up.T
         centre = 0.5 * (P.min(axis=0) + P.max(axis=0))
         extent = max(float(np.max(P.max(axis=0) - P.min(axis=0))), 0.5 * self.reach)

@@ -22,7 +22,7 @@ from hpf_pin import viz
 from hpf_pin.cli import main
 from hpf_pin.config import load_config, preset_path
 from hpf_pin.scenario import build_scenario
-from hpf_pin.screenshot import find_chromium, read_png, screenshot
+from hpf_pin.screenshot import find_chromium, read_png, screenshot, screenshot_scene
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # meshcat's old pyzmq import
 
@@ -173,6 +173,28 @@ def test_urdf_without_visuals_is_drawn_as_a_skeleton_in_chromium(chromium, serve
     shot = screenshot(server.web_url, tmp_path / "skeleton.png", size=SIZE)
     empty = empty_scene(server, tmp_path / "empty.png")
     assert_drawn(shot, empty)
+
+
+def test_mesh_arm_scene_is_complete_in_its_screenshot(chromium, tmp_path):
+    """The UR5's COLLADA meshes (6.6 MB) come first in the server's scene; the background,
+    the camera and the force arrow come after them and must still be in the screenshot."""
+    cfg = load_config(Path(__file__).resolve().parent.parent / "configs" / "ur5_table.yaml")
+    s = viz.start_server()
+    try:
+        v = viz.open_viewer(s.zmq_url)
+        try:
+            scene = viz.build_scene(v, cfg, np.zeros((0, 3)), force_ref=20.0)
+            assert not scene.geometry.skeleton, scene.geometry.note
+            scene.draw(np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0]), np.array([0.0, 0.0, -20.0]))
+        finally:
+            v.close()
+        shot = read_png(screenshot_scene(s.zmq_url, tmp_path / "ur5.png", size=SIZE))
+    finally:
+        s.close()
+    corner = scene_region(shot)[:40, :40].reshape(-1, 3).mean(axis=0)
+    assert corner[2] - corner[0] < 0.05, f"meshcat's blue default background {corner}: the scene was cut short"
+    assert warm_pixels(scene_region(shot)) > 100, "no red force arrow"
+    assert row_variation(scene_region(shot)) > 0.1
 
 
 # ------------------------------------------------------------- robustness
