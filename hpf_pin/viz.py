@@ -382,7 +382,7 @@ class Scene:
     def __init__(self, viewer: Viewer, geometry: RobotGeometry, task_axes: Sequence[str],
                  gravity: Sequence[float], X_e: np.ndarray, U_s: np.ndarray, q0: np.ndarray,
                  desired: np.ndarray, force_ref: float):
-        meshcat = _import_meshcat()
+        _import_meshcat()
         import meshcat.animation
         import meshcat.geometry as mg
         from pinocchio.visualize import MeshcatVisualizer
