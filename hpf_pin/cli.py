@@ -45,14 +45,16 @@ def _print_metrics(metrics: dict, stream=None) -> None:
     print(f"steps {metrics['steps']}, wall time {metrics['wall_time_s']:.2f} s{extra}", file=stream)
 
 
-def save_run(result, cfg, out: Path, figure: bool = True) -> dict:
-    """Write metrics.json, log.npz, config.yaml and figure.png of a run into ``out``."""
+def save_run(result, cfg, out: Path, figure: bool = True, csv: bool = False) -> dict:
+    """Write metrics.json, log.npz, config.yaml and figure.png (and log.csv) of a run into ``out``."""
     import yaml
 
     from .metrics import compute_metrics
 
     out.mkdir(parents=True, exist_ok=True)
     result.save_npz(out / "log.npz")
+    if csv:
+        result.save_csv(out / "log.csv")
     metrics = compute_metrics(result)
     metrics["name"] = cfg.name
     metrics["interrupted"] = result.interrupted
@@ -96,7 +98,7 @@ def _cmd_run(args) -> int:
         print(f"hpf-pin: running {cfg.name} ({path}), {cfg.simulation.duration:g} s at dt = {cfg.simulation.dt:g} s",
               file=sys.stderr)
         result = sim.run(progress=not args.no_progress, on_step=view)
-        metrics = save_run(result, cfg, out, figure=not args.no_figure)
+        metrics = save_run(result, cfg, out, figure=not args.no_figure, csv=args.csv)
         if view is not None:
             view.finish(result)
     finally:
@@ -257,6 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--duration", type=float, help="override simulation.duration [s]")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    r.add_argument("--csv", action="store_true", help="also write log.csv (one row per control period)")
     r.add_argument("--viz", action="store_true", help="show the run live in a meshcat viewer (prints its URL)")
     r.add_argument("--zmq-url", help="with --viz: use the meshcat server at this ZeroMQ URL instead of starting one")
     r.add_argument("--viz-rate", type=_positive, metavar="N",

@@ -237,3 +237,25 @@ def test_ur5_needs_the_newest_measurement_in_the_observer():
         out[innovation] = compute_metrics(build_scenario(parse_config(data, cfg.base_dir)).run())
     assert (out["previous"]["rms_velocity_estimation_error_full"]
             > 10 * out["current"]["rms_velocity_estimation_error_full"])
+
+
+@pytest.mark.parametrize("K_np", [0.0, 5.0])
+def test_redundant_sliding_variable_is_eq40_with_its_null_space_term(K_np):
+    """On the 7-joint Panda (J- != 0): s^ = J+ (K+ E^_F + K- E^_X) + J- (e^_x2 + K_np e_x1)."""
+    cfg = _short("panda_wall.yaml", 0.01)
+    data = cfg.model_dump(mode="json")
+    data["controller"].update(K_np=K_np, damping=0.0)
+    sim = build_scenario(parse_config(data, cfg.base_dir))
+    q = np.array(cfg.robot.q0) + 0.05
+    v = np.linspace(-0.2, 0.3, 7)
+    terms = sim.nominal.terms(q, v)
+    ref = sim.refs(0.4)
+    F = np.array([12.0])
+    sl = sim.controller.reference(q, v, F, terms, ref)
+    env, c = sim.env, sim.controller
+    E_F = env.K @ terms.J @ v - ref.dF_d + c.K_fp * (F - ref.F_d)
+    E_X = terms.J @ v - ref.dX_d + c.K_pp * (terms.X - ref.X_d)
+    null = sl.Jm @ (v - ref.dx_d + K_np * (q - ref.x_d))
+    assert np.linalg.norm(null) > 1e-3  # the null-space branch is exercised
+    np.testing.assert_allclose(sl.s_hat, sl.Jp @ (env.K_plus @ E_F + env.K_minus @ E_X) + null, atol=1e-9)
+    np.testing.assert_allclose(terms.J @ sl.Jm, 0.0, atol=1e-9)

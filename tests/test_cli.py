@@ -63,3 +63,15 @@ def test_divergence_stops_with_message_and_keeps_the_log(tmp_path, capsys):
     assert metrics["diverged"] and 0 < metrics["steps"] < 3000
     log = np.load(out / "log.npz")
     assert len(log["t"]) == metrics["steps"] and np.all(np.isfinite(log["q"]))
+
+
+def test_csv_log_matches_the_npz(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "--out", str(out), "--duration", "0.2", "--no-progress", "--no-figure", "--csv"]) == 0
+    header = (out / "log.csv").read_text().splitlines()[0].split(",")
+    table = np.loadtxt(out / "log.csv", delimiter=",", skiprows=1)
+    log = np.load(out / "log.npz")
+    assert table.shape == (200, len(header))
+    assert np.allclose(table[:, header.index("F_0")], log["F"][:, 0])
+    assert np.allclose(table[:, header.index("q_1")], log["q"][:, 1])
+    assert not (out / "figure.png").exists()
