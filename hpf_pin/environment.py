@@ -101,7 +101,7 @@ class ContactEnvironment:
             if not self.unilateral:
                 return raw
             F = self.U_s.T @ raw
-            if np.all(F >= 0.0):
+            if (F >= 0.0).all():
                 return raw
             return self.U_s @ np.maximum(F, 0.0)
         damp = self.D_e @ dX

@@ -42,6 +42,7 @@ class Plant:
         n = robot.n
         self.viscous = np.zeros(n) if viscous is None else np.asarray(viscous, float)  # [N m s/rad]
         self.coulomb = np.zeros(n) if coulomb is None else np.asarray(coulomb, float)  # [N m]
+        self._coulomb_on = bool(np.any(self.coulomb))
         self.disturbance = disturbance
         self.substeps = int(substeps)
         self.integrator = integrator
@@ -56,6 +57,7 @@ class Plant:
         self.q = self.q0.copy()
         self.v = self.v0.copy()
         self._measured = None  # contact at the current state, valid until the state moves
+        self._td_t, self._td = None, None
 
     # ------------------------------------------------------------ physics
     def contact(self, q: np.ndarray, v: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -66,15 +68,17 @@ class Plant:
         return X, J, self.env.wrench(X, dX)
 
     def tau_d(self, t: float) -> np.ndarray:
-        """External disturbance tau_d(t) [N m]."""
+        """External disturbance tau_d(t) [N m] (RK4 asks twice for each midpoint: cached)."""
         if self.disturbance is None:
             return 0.0
-        return self.disturbance.value(t)
+        if t != self._td_t:
+            self._td_t, self._td = t, self.disturbance.value(t)
+        return self._td
 
     def friction(self, v: np.ndarray) -> np.ndarray:
         """F_n(v) [N m]: viscous plus Coulomb."""
         f = self.viscous * v
-        if np.any(self.coulomb):
+        if self._coulomb_on:
             f = f + self.coulomb * np.sign(v)
         return f
 

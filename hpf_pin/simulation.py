@@ -159,7 +159,8 @@ class Simulation:
                 c2 = clock()
                 tau_cmd = ctrl.step(t, q, v_hat, F, tau_e, terms, ref)
                 over = np.abs(tau_cmd) > lim
-                tau = np.clip(tau_cmd, -lim, lim) if (clip and over.any()) else tau_cmd
+                hit = over.any()
+                tau = np.clip(tau_cmd, -lim, lim) if (clip and hit) else tau_cmd
                 c3 = clock()
                 log["t"][k] = t
                 log["q"][k] = q
@@ -180,13 +181,13 @@ class Simulation:
                     warned_singular = True
                     warnings_.append(f"near a singularity at t = {t:.3f} s: manipulability {w:.2e} "
                                      f"< {self.singularity_threshold:g}")
-                if over.any() and not warned_limit:
+                if hit and not warned_limit:
                     warned_limit = True
                     j = int(np.argmax(np.abs(tau_cmd) / lim))
                     warnings_.append(f"torque limit hit at t = {t:.3f} s: joint {j + 1} asks "
                                      f"{tau_cmd[j]:.1f} N m, limit {lim[j]:g} N m"
                                      + (" (clipped)" if clip else " (not clipped)"))
-                if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(v_hat))) or np.max(np.abs(v_hat)) > vmax:
+                if not (np.isfinite(tau).all() and np.abs(v_hat).max() <= vmax):  # also catches NaN
                     raise DivergenceError(f"non-finite torque, or velocity estimate above {vmax:g} rad/s, "
                                           f"at t = {t:.3f} s", t, k)
                 c4 = clock()
@@ -194,7 +195,7 @@ class Simulation:
                 c5 = clock()
                 plant.step(tau, dt)
                 c6 = clock()
-                if not np.all(np.isfinite(plant.v)) or np.max(np.abs(plant.v)) > vmax:
+                if not np.abs(plant.v).max() <= vmax:  # also catches NaN
                     raise DivergenceError(
                         f"the arm's velocity exceeded {vmax:g} rad/s (or became non-finite) at t = {t + dt:.3f} s",
                         t + dt, k + 1)

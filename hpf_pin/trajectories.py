@@ -129,6 +129,11 @@ class VectorTrajectory:
     def __init__(self, components: Sequence[Trajectory]):
         self.components = list(components)
         self.dim = len(self.components)
+        sines = all(type(c) is Sine for c in self.components)
+        if sines:  # evaluate all components in one numpy expression
+            self._sine = tuple(np.array([getattr(c, k) for c in self.components]) for k in ("a", "w", "phi", "c"))
+        else:
+            self._sine = None
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, dp/dt, d2p/dt2) at t [s], each of shape (dim,)."""
@@ -137,6 +142,9 @@ class VectorTrajectory:
 
     def value(self, t: float) -> np.ndarray:
         """p(t) alone, shape (dim,)."""
+        if self._sine is not None:
+            a, w, phi, c = self._sine
+            return c + a * np.sin(w * t + phi)
         return np.array([c(t)[0] for c in self.components])
 
     def sample(self, t: np.ndarray) -> np.ndarray:

@@ -53,3 +53,13 @@ def test_bad_trajectories_are_rejected():
         PiecewiseLinear([0, 2, 1], [0, 1, 2])
     with pytest.raises(ConfigError, match="t1"):
         Ramp(0, 1, 2.0, 1.0)
+
+
+def test_vector_value_matches_its_components():
+    from hpf_pin.trajectories import VectorTrajectory
+
+    sines = VectorTrajectory([Sine(-3.0, 5.0, 1.5707963), Sine(3.0, 5.0), Sine(0.6, 2.0, 0.1, 1.0)])
+    mixed = VectorTrajectory([Sine(1.0, 2.0), Triangle(20.0, 24.0, 2.0)])
+    for traj in (sines, mixed):
+        for t in (0.0, 0.37, 2.9):
+            assert np.allclose(traj.value(t), traj(t)[0])
