@@ -25,46 +25,35 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
 
-from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
-from ..robust import RobustConfig, switch
-from ..schema import Gain, Num, as_vector
+from ..robust import switch
+from ..schema import Gain, as_vector
 from .base import ControllerContext, Reference
-from .hybrid import HybridController, HybridGains, SlidingTerms
+from .hybrid import RBFGains, RBFHybridController, SlidingTerms
 
 __all__ = ["HPFTCConfig", "HPFTC"]
 
 
-class HPFTCConfig(HybridGains):
-    """Gains of the HPFTC; defaults are the paper's Sect. 5.1 (K_pp, K_fp, K_d: see HybridGains)."""
+class HPFTCConfig(RBFGains):
+    """Gains of the HPFTC; defaults are the paper's Sect. 5.1 (K_pp, K_fp, K_d, gamma = Gamma_c^-1
+    with the paper's Gamma = 0.2 I, robust, rbf: see RBFGains)."""
 
     type: Literal["hpftc"] = "hpftc"
-    gamma: Num = Field(5.0, ge=0)  # Gamma_c^-1 (the paper's Gamma = 0.2 I)
     rho: Gain = 50.0  # rho_c [N m]
-    robust: RobustConfig = RobustConfig()
-    rbf: RBFConfig = RBFConfig()
 
 
-class HPFTC(HybridController):
+class HPFTC(RBFHybridController):
     """State: the weights W^_c (N x n)."""
 
     name = "hpftc"
 
     def _init(self, cfg: HPFTCConfig, ctx: ControllerContext) -> None:
-        robot = ctx.nominal
         self.rho = as_vector(cfg.rho, self.n, "controller.rho")
-        self.gamma = float(cfg.gamma)
-        self.net = rbf_for(cfg.rbf, robot, "controller.rbf")
-
-    def reset(self) -> None:
-        self.W = np.zeros((self.net.N, self.n))
-        self.s_hat = np.zeros(self.n)
 
     def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
         s_hat = sl.s_hat
-        xi = self.net.features(self.net_input(q, v_hat))
+        xi = self.features(q, v_hat)
         v_c = -self.rho * switch(s_hat, self.cfg.robust)
         tau = self.nominal_feedforward(terms, sl) - self.K_d * s_hat + tau_e + xi @ self.W + v_c
         if self.gamma:

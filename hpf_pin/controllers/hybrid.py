@@ -29,12 +29,14 @@ from pydantic import Field
 
 from ..errors import ConfigError
 from ..linalg import damped_pinv
+from ..rbf import RBFConfig, rbf_for
+from ..robust import RobustConfig
 from ..robot import ModelTerms
 from ..schema import Gain, Num, Strict, as_vector
 from .base import Controller, ControllerContext, Reference
 
 __all__ = ["HybridGains", "HybridReference", "SlidingTerms", "HybridController", "positive_vector",
-           "nonnegative_vector"]
+           "nonnegative_vector", "RBFGains", "RBFHybridController"]
 
 
 class HybridGains(Strict):
@@ -170,3 +172,28 @@ class HybridController(Controller):
 
     def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms) -> np.ndarray:
         raise NotImplementedError
+
+
+class RBFGains(HybridGains):
+    """HybridGains plus an RBF network on (q, v^), its weight-law factor and a robust switch."""
+
+    gamma: Num = Field(5.0, ge=0)  # the weight law's factor (Gamma^-1 in the paper's notation)
+    robust: RobustConfig = RobustConfig()
+    rbf: RBFConfig = RBFConfig()
+
+
+class RBFHybridController(HybridController):
+    """Base of the RBF-network controllers. State: the weights W^ (N x n)."""
+
+    def __init__(self, cfg: RBFGains, ctx: ControllerContext):
+        self.net = rbf_for(cfg.rbf, ctx.nominal, "controller.rbf")
+        self.gamma = float(cfg.gamma)
+        super().__init__(cfg, ctx)
+
+    def reset(self) -> None:
+        self.W = np.zeros((self.net.N, self.n))
+        self.s_hat = np.zeros(self.n)
+
+    def features(self, q: np.ndarray, v_hat: np.ndarray) -> np.ndarray:
+        """xi(q, v^), shape (N,)."""
+        return self.net.features(self.net_input(q, v_hat))

@@ -29,52 +29,44 @@ from typing import Literal, Optional
 import numpy as np
 from pydantic import Field
 
-from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
-from ..robust import RobustConfig, switch
+from ..robust import switch
 from ..schema import Gain, Num
 from .base import ControllerContext, Reference
-from .hybrid import HybridController, HybridGains, SlidingTerms, nonnegative_vector
+from .hybrid import RBFGains, RBFHybridController, SlidingTerms, nonnegative_vector
 
 __all__ = ["IHPFCConfig", "IHPFC"]
 
 
-class IHPFCConfig(HybridGains):
-    """Gains of the IHPFC reconstruction (K_pp, K_fp, K_d: see HybridGains)."""
+class IHPFCConfig(RBFGains):
+    """Gains of the IHPFC reconstruction (K_pp, K_fp, K_d, gamma, robust, rbf: see RBFGains)."""
 
     type: Literal["ihpfc"] = "ihpfc"
     K_f: Gain = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
-    gamma: Num = Field(5.0, ge=0)  # Gamma, the weight law's rate
     kappa: Num = Field(0.0, ge=0)  # e-modification [s/rad]
     delta0: Num = Field(0.0, ge=0)  # delta^(0) [N m]
     gamma_delta: Num = Field(50.0, ge=0)  # rate of the bound [N m / rad]
     delta_max: Optional[Num] = Field(None, gt=0)  # cap of delta^ [N m]; None: no cap
-    robust: RobustConfig = RobustConfig()
-    rbf: RBFConfig = RBFConfig()
 
 
-class IHPFC(HybridController):
+class IHPFC(RBFHybridController):
     """State: the weights W^ (N x n) and the robust bound delta^ [N m]."""
 
     name = "ihpfc"
 
     def _init(self, cfg: IHPFCConfig, ctx: ControllerContext) -> None:
-        robot = ctx.nominal
         self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")
-        self.gamma = float(cfg.gamma)
         self.kappa = float(cfg.kappa)
         self.gamma_delta = float(cfg.gamma_delta)
         self.delta_max = np.inf if cfg.delta_max is None else float(cfg.delta_max)
-        self.net = rbf_for(cfg.rbf, robot, "controller.rbf")
 
     def reset(self) -> None:
-        self.W = np.zeros((self.net.N, self.n))
+        super().reset()
         self.delta = float(self.cfg.delta0)
-        self.s_hat = np.zeros(self.n)
 
     def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
         s_hat = sl.s_hat
-        h = self.net.features(self.net_input(q, v_hat))
+        h = self.features(q, v_hat)
         tau = (self.nominal_feedforward(terms, sl) + h @ self.W - self.K_d * s_hat
                + self.force_term(terms.J, F, ref.F_d, self.K_f)
                - self.delta * switch(s_hat, self.cfg.robust))

@@ -23,48 +23,37 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
-from ..robust import RobustConfig, switch
+from ..robust import switch
 from ..schema import Gain, Num, as_vector
 from .base import ControllerContext, Reference
-from .hybrid import HybridController, HybridGains, SlidingTerms, nonnegative_vector
+from .hybrid import RBFGains, RBFHybridController, SlidingTerms, nonnegative_vector
 
 __all__ = ["NNBRHFPCConfig", "NNBRHFPC"]
 
 
-class NNBRHFPCConfig(HybridGains):
-    """Gains of the NNBRHFPC reconstruction (K_pp, K_fp, K_d: see HybridGains)."""
+class NNBRHFPCConfig(RBFGains):
+    """Gains of the NNBRHFPC reconstruction (K_pp, K_fp, K_d, gamma, robust, rbf: see RBFGains)."""
 
     type: Literal["nnbrhfpc"] = "nnbrhfpc"
     K_f: Gain = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
-    gamma: Num = Field(5.0, ge=0)  # Gamma, the weight law's rate
     sigma: Num = Field(0.0, ge=0)  # sigma-modification [1/s]
     rho: Gain = 50.0  # fixed robust bound [N m]
-    robust: RobustConfig = RobustConfig()
-    rbf: RBFConfig = RBFConfig()
 
 
-class NNBRHFPC(HybridController):
+class NNBRHFPC(RBFHybridController):
     """State: the weights W^ (N x n)."""
 
     name = "nnbrhfpc"
 
     def _init(self, cfg: NNBRHFPCConfig, ctx: ControllerContext) -> None:
-        robot = ctx.nominal
         self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")
         self.rho = as_vector(cfg.rho, self.n, "controller.rho")
-        self.gamma = float(cfg.gamma)
         self.sigma = float(cfg.sigma)
-        self.net = rbf_for(cfg.rbf, robot, "controller.rbf")
-
-    def reset(self) -> None:
-        self.W = np.zeros((self.net.N, self.n))
-        self.s_hat = np.zeros(self.n)
 
     def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
         s_hat = sl.s_hat
-        h = self.net.features(self.net_input(q, v_hat))
+        h = self.features(q, v_hat)
         tau = (self.nominal_feedforward(terms, sl) + h @ self.W - self.K_d * s_hat
                + self.force_term(terms.J, F, ref.F_d, self.K_f)
                - self.rho * switch(s_hat, self.cfg.robust))
