@@ -94,8 +94,8 @@ class RBFConfig(Strict):
     nodes: int = Field(20, ge=1)
     width: Num = Field(0.5, gt=0)
     range: tuple[Num, Num] = (-5.0, 5.0)
-    q_ranges: Union[Literal["limits"], list[tuple[Num, Num]]] = "limits"
-    v_range: Union[tuple[Num, Num], list[tuple[Num, Num]]] = (-2.0, 2.0)
+    q_ranges: Union[Literal["limits", "auto"], list[tuple[Num, Num]]] = "limits"
+    v_range: Union[Literal["auto"], tuple[Num, Num], list[tuple[Num, Num]]] = (-2.0, 2.0)
     per_input: int = Field(3, ge=2)
     seed: int = 0
 

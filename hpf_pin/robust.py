@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal, Union
 
 import numpy as np
 from pydantic import Field
@@ -16,7 +16,7 @@ class RobustConfig(Strict):
     """``sign``: sgn(x) (the paper); ``sat``: sat(x/phi) with boundary layer phi (ERRATA 16)."""
 
     type: Literal["sign", "sat"] = "sign"
-    phi: Num = Field(1e-2, gt=0)  # boundary-layer width, in the unit of the switched signal
+    phi: Union[Literal["auto"], Annotated[Num, Field(gt=0)]] = 1e-2  # boundary-layer width, in the switched signal's unit
 
 
 def switch(x: np.ndarray, cfg: RobustConfig) -> np.ndarray:

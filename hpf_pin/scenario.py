@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .autogains import resolve_auto
 from .config import ScenarioConfig
 from .controllers import ControllerContext, build_controller
 from .environment import ContactEnvironment
@@ -118,11 +119,15 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
     refs = References(force=build_trajectory(tc.force, env.s, "task.force"),
                       position=build_trajectory(tc.position, m, "task.position"),
                       posture=posture)
+    cfg, gains = resolve_auto(cfg, models.nominal, models.kinematics, env, q0)
     observer = build_observer(cfg.observer, ObserverContext(models.nominal, dt, q0, plant.true_velocity))
     controller = build_controller(cfg.controller, ControllerContext(models.nominal, env, dt))
-    return Simulation(plant=plant, observer=observer, controller=controller, nominal=models.nominal,
+    sim = Simulation(plant=plant, observer=observer, controller=controller, nominal=models.nominal,
                       kinematics=models.kinematics, env=env, refs=refs, dt=dt,
                       duration=float(cfg.simulation.duration), settle_time=float(cfg.simulation.settle_time),
                       max_velocity=float(cfg.simulation.max_velocity), name=cfg.name,
                       settle_from=cfg.simulation.settle_from, clip_torque=cfg.simulation.clip_torque,
                       singularity_threshold=float(cfg.simulation.singularity_threshold))
+    sim.config = cfg  # with every 'auto' gain resolved
+    sim.auto_gains = gains  # the derivation (None without 'auto')
+    return sim

@@ -9,14 +9,15 @@ from __future__ import annotations
 import ast
 import math
 import operator
-from typing import Annotated, Any, Sequence, Union
+from typing import Annotated, Any, Literal, Sequence, Union
 
 import numpy as np
 from pydantic import AllowInfNan, BaseModel, BeforeValidator, ConfigDict
 
 from .errors import ConfigError
 
-__all__ = ["Num", "Vec", "Gain", "Strict", "safe_eval", "as_vector", "as_matrix"]
+__all__ = ["Num", "Vec", "Gain", "AutoGain", "MatrixGain", "AUTO", "Strict", "safe_eval", "as_vector", "as_matrix",
+           "spd_matrix"]
 
 _BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
            ast.Div: operator.truediv, ast.Pow: operator.pow}
@@ -60,6 +61,9 @@ def _to_number(v: Any) -> Any:
 Num = Annotated[float, BeforeValidator(_to_number), AllowInfNan(False)]  # finite
 Vec = list[Num]
 Gain = Union[Num, list[Num]]  # a scalar (same for every component) or one per component
+AUTO = "auto"
+AutoGain = Union[Literal["auto"], Num, list[Num]]  # "auto": derived from the nominal model (hpf_pin.autogains)
+MatrixGain = Union[Literal["auto"], Num, list[Num], list[list[Num]]]  # also a full (n x n) matrix
 
 
 class Strict(BaseModel):
@@ -70,6 +74,9 @@ class Strict(BaseModel):
 
 def as_vector(value: Union[float, Sequence[float]], size: int, field: str) -> np.ndarray:
     """Broadcast a scalar or check a list to ``size`` values, naming ``field`` on error."""
+    if isinstance(value, str):
+        raise ConfigError(f"{field}: {value!r} here needs the scenario builder, which resolves 'auto' gains "
+                          "from the nominal model; give numbers when building an algorithm by hand")
     a = np.asarray(value, dtype=float)
     if a.ndim == 0:
         return np.full(size, float(a))
@@ -82,9 +89,23 @@ def as_vector(value: Union[float, Sequence[float]], size: int, field: str) -> np
 
 def as_matrix(value, shape: tuple[int, int], field: str) -> np.ndarray:
     """A matrix of ``shape``; a scalar or vector gives a (scaled) diagonal."""
+    if isinstance(value, str):
+        as_vector(value, shape[0], field)  # the 'auto' message
     a = np.asarray(value, dtype=float)
     if a.ndim <= 1 and shape[0] == shape[1]:
         return np.diag(as_vector(a, shape[0], field))
     if a.shape != shape:
         raise ConfigError(f"{field}: expected shape {list(shape)}, got {list(a.shape)}")
     return a.copy()
+
+
+def spd_matrix(value, size: int, field: str) -> np.ndarray:
+    """A symmetric positive-definite (size x size) gain: a scalar, a diagonal or a full matrix."""
+    K = as_matrix(value, (size, size), field)
+    if not np.allclose(K, K.T, rtol=1e-10, atol=1e-12 * max(1.0, float(np.abs(K).max()))):
+        raise ConfigError(f"{field}: a matrix gain must be symmetric, got {K.tolist()}")
+    lam = np.linalg.eigvalsh(0.5 * (K + K.T))
+    if not lam.min() > 0.0:
+        raise ConfigError(f"{field}: must be positive definite (every component > 0 for a diagonal), "
+                          f"got smallest eigenvalue {lam.min():.4g}")
+    return 0.5 * (K + K.T)

@@ -42,6 +42,11 @@ class Controller(ABC):
 
     name = "controller"
     needs_jdot = True  # whether step() reads terms.dJ (else the loop passes None)
+    #: attributes holding state between periods, each with its kind ("q" or "v"); the
+    #: robust gains and learning rates that the stability check sets to zero
+    state_fields: tuple[tuple[str, str], ...] = ()
+    robust_fields: tuple[str, ...] = ()
+    learning_fields: tuple[str, ...] = ()
 
     @abstractmethod
     def reset(self) -> None:

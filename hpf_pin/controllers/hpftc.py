@@ -28,7 +28,7 @@ import numpy as np
 
 from ..robot import ModelTerms
 from ..robust import switch
-from ..schema import Gain, as_vector
+from ..schema import AutoGain, as_vector
 from .base import ControllerContext, Reference
 from .hybrid import RBFGains, RBFHybridController, SlidingTerms
 
@@ -40,13 +40,15 @@ class HPFTCConfig(RBFGains):
     with the paper's Gamma = 0.2 I, robust, rbf: see RBFGains)."""
 
     type: Literal["hpftc"] = "hpftc"
-    rho: Gain = 50.0  # rho_c [N m]
+    rho: AutoGain = 50.0  # rho_c [N m]
 
 
 class HPFTC(RBFHybridController):
     """State: the weights W^_c (N x n)."""
 
     name = "hpftc"
+    robust_fields = ("rho",)
+    learning_fields = ("gamma",)
 
     def _init(self, cfg: HPFTCConfig, ctx: ControllerContext) -> None:
         self.rho = as_vector(cfg.rho, self.n, "controller.rho")
@@ -55,7 +57,7 @@ class HPFTC(RBFHybridController):
         s_hat = sl.s_hat
         xi = self.features(q, v_hat)
         v_c = -self.rho * switch(s_hat, self.cfg.robust)
-        tau = self.nominal_feedforward(terms, sl) - self.K_d * s_hat + tau_e + xi @ self.W + v_c
+        tau = self.nominal_feedforward(terms, sl) - self.K_d @ s_hat + tau_e + xi @ self.W + v_c
         if self.gamma:
             self.W -= (self.dt * self.gamma) * np.outer(xi, s_hat)
         return tau

@@ -32,7 +32,7 @@ from ..linalg import damped_pinv
 from ..rbf import RBFConfig, rbf_for
 from ..robust import RobustConfig
 from ..robot import ModelTerms
-from ..schema import Gain, Num, Strict, as_vector
+from ..schema import AutoGain, MatrixGain, Num, Strict, as_vector, spd_matrix
 from .base import Controller, ControllerContext, Reference
 
 __all__ = ["HybridGains", "HybridReference", "SlidingTerms", "HybridController", "positive_vector",
@@ -43,12 +43,12 @@ class HybridGains(Strict):
     """The gains every sliding-variable controller shares; defaults are the paper's Sect. 5.1."""
 
     type: str  # each controller narrows this to its own Literal
-    K_pp: Gain = 25.0  # position error gain [1/s]
-    K_fp: Gain = 100.0  # force error gain [1/s]
-    K_d: Gain = 200.0  # damping on s^ [N m s/rad] (K_v in the baselines' laws)
+    K_pp: AutoGain = 25.0  # position error gain [1/s]
+    K_fp: AutoGain = 100.0  # force error gain [1/s]
+    K_d: MatrixGain = 200.0  # damping on s^ [N m s/rad]: scalar, per joint, or SPD (n x n) (K_v in the baselines)
     damping: Num = Field(0.0, ge=0)  # damped least squares for J+ [m]
     jdot_feedforward: bool = False  # add -J+ dJ v^ to ddq_r
-    K_np: Gain = 0.0  # null-space posture gain [1/s]; 0 is the paper's J- e^_x2 term
+    K_np: AutoGain = 0.0  # null-space posture gain [1/s]; 0 is the paper's J- e^_x2 term
 
 
 class SlidingTerms(NamedTuple):
@@ -133,7 +133,7 @@ class HybridController(Controller):
         self.env = env
         self.K_pp = positive_vector(cfg.K_pp, self.m, "controller.K_pp")
         self.K_fp = positive_vector(cfg.K_fp, self.s, "controller.K_fp")
-        self.K_d = positive_vector(cfg.K_d, self.n, "controller.K_d")
+        self.K_d = spd_matrix(cfg.K_d, self.n, "controller.K_d")  # (n, n) [N m s/rad]
         K_np = as_vector(cfg.K_np, self.n, "controller.K_np")
         self.reference = HybridReference(ctx, self.K_pp, self.K_fp, cfg.damping, cfg.jdot_feedforward, K_np)
         self.U_s = env.U_s  # (m, s) force directions: force coordinates -> task wrench

@@ -53,6 +53,8 @@ class IHPFC(RBFHybridController):
     """State: the weights W^ (N x n) and the robust bound delta^ [N m]."""
 
     name = "ihpfc"
+    robust_fields = ("delta", "gamma_delta")
+    learning_fields = ("gamma",)
 
     def _init(self, cfg: IHPFCConfig, ctx: ControllerContext) -> None:
         self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")
@@ -67,7 +69,7 @@ class IHPFC(RBFHybridController):
     def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
         s_hat = sl.s_hat
         h = self.features(q, v_hat)
-        tau = (self.nominal_feedforward(terms, sl) + h @ self.W - self.K_d * s_hat
+        tau = (self.nominal_feedforward(terms, sl) + h @ self.W - self.K_d @ s_hat
                + self.force_term(terms.J, F, ref.F_d, self.K_f)
                - self.delta * switch(s_hat, self.cfg.robust))
         dt, s_norm = self.dt, float(np.linalg.norm(s_hat))

@@ -60,6 +60,8 @@ class NNAHPFC(HybridController):
     """State: the output weights W^ ((L+1) x n) and the hidden weights V^ ((4n+1) x L)."""
 
     name = "nnahpfc"
+    robust_fields = ("K_z",)
+    learning_fields = ("F_W", "G_V")
 
     def _init(self, cfg: NNAHPFCConfig, ctx: ControllerContext) -> None:
         n = self.n
@@ -91,7 +93,7 @@ class NNAHPFC(HybridController):
         W, V = self.W, self.V
         z_norm = np.sqrt(np.sum(W * W) + np.sum(V * V))  # ||Z^||_F
         v_rob = self.K_z * (z_norm + self.Z_B) * s_hat
-        tau = (self.nominal_feedforward(terms, sl) + sig @ W - self.K_d * s_hat
+        tau = (self.nominal_feedforward(terms, sl) + sig @ W - self.K_d @ s_hat
                + self.force_term(terms.J, F, ref.F_d, self.K_f) - v_rob)
         dt, s_norm = self.dt, float(np.linalg.norm(s_hat))
         # sigma'_aug V^T x: zero for the bias row

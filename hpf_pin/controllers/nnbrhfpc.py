@@ -45,6 +45,8 @@ class NNBRHFPC(RBFHybridController):
     """State: the weights W^ (N x n)."""
 
     name = "nnbrhfpc"
+    robust_fields = ("rho",)
+    learning_fields = ("gamma",)
 
     def _init(self, cfg: NNBRHFPCConfig, ctx: ControllerContext) -> None:
         self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")
@@ -54,7 +56,7 @@ class NNBRHFPC(RBFHybridController):
     def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
         s_hat = sl.s_hat
         h = self.features(q, v_hat)
-        tau = (self.nominal_feedforward(terms, sl) + h @ self.W - self.K_d * s_hat
+        tau = (self.nominal_feedforward(terms, sl) + h @ self.W - self.K_d @ s_hat
                + self.force_term(terms.J, F, ref.F_d, self.K_f)
                - self.rho * switch(s_hat, self.cfg.robust))
         if self.gamma:

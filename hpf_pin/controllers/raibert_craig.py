@@ -51,6 +51,7 @@ class RaibertCraig(Controller):
     """State: the force error integral [N s]."""
 
     name = "raibert_craig"
+    state_fields = (("int_e_F", "v"),)
 
     def __init__(self, cfg: RaibertCraigConfig, ctx: ControllerContext):
         env = ctx.env

@@ -24,9 +24,18 @@ class ObserverContext:
 
 
 class Observer(ABC):
-    """One period: ``observe(q)`` gives the estimate at t_k; ``advance`` propagates to t_k+1."""
+    """One period: ``observe(q)`` gives the estimate at t_k; ``advance`` propagates to t_k+1.
+
+    ``state_fields`` names the attributes that hold the observer's state between periods,
+    each with its kind: ``"q"`` (a configuration, on the joint manifold) or ``"v"`` (a
+    vector). ``robust_fields`` and ``learning_fields`` name the robust gains and the
+    learning rates that the stability check sets to zero (:mod:`hpf_pin.stability`).
+    """
 
     name = "observer"
+    state_fields: tuple[tuple[str, str], ...] = ()
+    robust_fields: tuple[str, ...] = ()
+    learning_fields: tuple[str, ...] = ()
 
     @abstractmethod
     def reset(self) -> None:
@@ -38,3 +47,10 @@ class Observer(ABC):
 
     def advance(self, q: np.ndarray, tau: np.ndarray, tau_e: np.ndarray, terms: ModelTerms) -> None:
         """Propagate over one period with torque tau and contact torque tau_e [N m] held."""
+
+    @abstractmethod
+    def estimate(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """The current (q_hat [rad], v_hat [rad/s]) at the latest measurement q [rad], without advancing."""
+
+    def clear_pending(self) -> None:
+        """Drop any update deferred to the next ``observe`` (after the state is set by hand)."""

@@ -33,6 +33,7 @@ class FiniteDifferenceObserver(Observer):
     """State: the previous measurement q[k-1] [rad] and the filtered estimate v^ [rad/s]."""
 
     name = "fd"
+    state_fields = (("q_prev", "q"), ("v_hat", "v"))
 
     def __init__(self, cfg: FDConfig, ctx: ObserverContext):
         n = ctx.nominal.n
@@ -47,6 +48,12 @@ class FiniteDifferenceObserver(Observer):
         self.q_prev = self.q0.copy()
         self.v_hat = self.v_hat0.copy()
         self._first = True
+
+    def estimate(self, q):
+        return self.q_prev, self.v_hat
+
+    def clear_pending(self) -> None:
+        self._first = False
 
     def observe(self, q):
         if self._first:  # no previous sample: keep v^0

@@ -69,6 +69,7 @@ class HighGainObserver(Observer):
     """State: q^ [rad], v^ [rad/s] and the period count (for the gain ramp)."""
 
     name = "hgo"
+    state_fields = (("q_hat", "q"), ("v_hat", "v"))
 
     def __init__(self, cfg: HGOConfig, ctx: ObserverContext):
         n = ctx.nominal.n
@@ -113,6 +114,9 @@ class HighGainObserver(Observer):
         if self.v_max is None:
             return self.v_hat
         return np.clip(self.v_hat, -self.v_max, self.v_max)
+
+    def estimate(self, q):
+        return self.q_hat, self._output()
 
     def observe(self, q):
         self._v_out = self._output()

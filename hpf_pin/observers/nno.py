@@ -34,7 +34,7 @@ from ..errors import ConfigError
 from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
 from ..robust import RobustConfig, switch
-from ..schema import Gain, Num, Strict, Vec, as_vector
+from ..schema import AutoGain, Num, Strict, Vec, as_vector
 from .base import Observer, ObserverContext
 
 __all__ = ["NNOConfig", "NNObserver"]
@@ -44,11 +44,11 @@ class NNOConfig(Strict):
     """Gains of the NNO; defaults are the paper's Sect. 5.1."""
 
     type: Literal["nno"] = "nno"
-    K1: Gain = 10.0  # [1/s]
-    K2: Gain = 400.0  # [1/s^2]
+    K1: AutoGain = 10.0  # [1/s]
+    K2: AutoGain = 400.0  # [1/s^2]
     gamma: Num = Field(5.0, ge=0)  # Gamma_o^-1 (the paper's Gamma = 0.2 I)
     psi_M: Num = Field(1e-8, ge=0)  # bound of ||Delta M|| [kg m^2]
-    rho: Gain = 50.0  # rho_o [rad/s^2]
+    rho: AutoGain = 50.0  # rho_o [rad/s^2]
     robust: RobustConfig = RobustConfig()
     rbf: RBFConfig = RBFConfig()
     integrator: Literal["semi_implicit", "euler"] = "semi_implicit"
@@ -62,6 +62,9 @@ class NNObserver(Observer):
     """State: x^1 [rad], x^2 [rad/s] and the weights W^_o (N x n)."""
 
     name = "nno"
+    state_fields = (("x1", "q"), ("x2", "v"))
+    robust_fields = ("rho", "psi_M")
+    learning_fields = ("gamma",)
 
     def __init__(self, cfg: NNOConfig, ctx: ObserverContext):
         robot = ctx.nominal
@@ -90,6 +93,12 @@ class NNObserver(Observer):
         self.x1 = self.x1_0.copy()
         self.x2 = self.x2_0.copy()
         self.W = np.zeros((self.net.N, len(self.x1)))
+        self._last = None
+
+    def estimate(self, q):
+        return self.x1, self.x2
+
+    def clear_pending(self) -> None:
         self._last = None
 
     def observe(self, q):

@@ -32,3 +32,6 @@ class OracleObserver(Observer):
 
     def observe(self, q):
         return q, np.array(self._v())
+
+    def estimate(self, q):
+        return self.observe(q)

@@ -1,0 +1,289 @@
+"""Closed-loop stability check: the spectral radius of the linearised one-period map.
+
+The whole discrete loop of one control period (plant integration, measurement,
+observer, model terms, controller) maps the state z_k to z_k+1, with
+
+    z = (q, v) of the plant and the observer's state (e.g. the NNO's x^1, x^2)
+
+(plus any controller state, such as an integrator). The map is linearised numerically
+by central differences in tangent coordinates (``pin.integrate`` / ``pin.difference``
+for configurations), so that coupled modes across joints, the observer-controller
+interaction and the discretisation are all seen. Its spectral radius below 1 means
+that small deviations decay from one period to the next.
+
+What is held fixed for the linearisation:
+
+- the network weights are frozen at zero (learning rates set to 0);
+- the robust terms (sgn or boundary layer) are bounded inputs, left out by setting
+  their gains to zero; so is Coulomb friction;
+- the references are constant: X_d held at X_d(0), F_d at its final value F_d(t_end)
+  (zero in free space), every derivative zero; the disturbance tau_d is off.
+
+Two operating points:
+
+- **in contact**: the loop runs with those references until it settles, and is
+  linearised there;
+- **free space** at q0 (contact switched off): the mode along an unconstrained force
+  direction is neutral (|lambda| = 1), since nothing feeds back the position along it.
+  Those s eigenvalues are reported apart and do not count as unstable.
+
+"Stable" means a radius below 1 in contact and no free-space mode above 1 other than
+the neutral ones.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+import pinocchio as pin
+
+from .robot import ModelTerms
+from .simulation import References, Simulation
+from .trajectories import Constant, VectorTrajectory
+
+__all__ = ["StabilityReport", "check_stability", "linearise"]
+
+_NEUTRAL_TOL = 2e-3  # |lambda - 1| below which a free-space force-direction mode is neutral
+
+
+@dataclass
+class StabilityReport:
+    """Spectral radii of the linearised one-period map (see the module doc)."""
+
+    spectral_radius: float  # max |lambda| in contact [-]
+    stable: bool
+    dominant_joints: list[str]  # joints that carry the dominant in-contact mode
+    free_space_radius: float  # max |lambda| in free space, neutral modes excluded [-]
+    neutral: list[float] = field(default_factory=list)  # |lambda| of the neutral free-space modes
+    settled: bool = True  # the in-contact settling run reached an equilibrium
+    settle_time: float = 0.0  # [s] simulated before the equilibrium search
+    contact_force: Optional[list[float]] = None  # F [N] at the in-contact point
+    note: str = ""
+
+    def as_dict(self) -> dict:
+        return {"spectral_radius": self.spectral_radius, "stable": self.stable,
+                "dominant_joints": self.dominant_joints, "free_space_radius": self.free_space_radius,
+                "neutral_modes": self.neutral, "settled": self.settled, "settle_time": self.settle_time,
+                "contact_force": self.contact_force, "note": self.note}
+
+    def summary(self) -> str:
+        verdict = "stable" if self.stable else "UNSTABLE"
+        s = (f"closed-loop spectral radius {self.spectral_radius:.6f} in contact, "
+             f"{self.free_space_radius:.6f} in free space: {verdict}")
+        if self.dominant_joints:
+            s += f"; dominant mode on {', '.join(self.dominant_joints)}"
+        if self.note:
+            s += f" ({self.note})"
+        return s
+
+
+class _NoContact:
+    """A stand-in environment for the plant in free space: no force."""
+
+    def __init__(self, m: int):
+        self.m, self.D_e = m, None
+        self._zero = np.zeros(m)
+
+    def wrench(self, X, dX=None):
+        return self._zero
+
+
+def _freeze(obj) -> None:
+    for name in tuple(obj.robust_fields) + tuple(obj.learning_fields):
+        value = getattr(obj, name)
+        setattr(obj, name, np.zeros_like(value) if isinstance(value, np.ndarray) else 0.0)
+
+
+def _constant_refs(sim: Simulation, F_d: np.ndarray) -> References:
+    X_d = sim.refs.position.value(0.0)
+    x_d = sim.refs.posture.value(0.0)
+    const = lambda a: VectorTrajectory([Constant(float(x)) for x in a])  # noqa: E731
+    return References(force=const(F_d), position=const(X_d), posture=const(x_d))
+
+
+class _Loop:
+    """A copy of a Simulation's components, frozen for linearisation, and its period map."""
+
+    def __init__(self, sim: Simulation, contact: bool):
+        self.sim = copy.deepcopy(sim)
+        s = self.sim
+        s.reset()
+        _freeze(s.observer)
+        _freeze(s.controller)
+        s.plant.disturbance = None
+        s.plant._coulomb_on = False
+        if not contact:
+            s.plant.env = _NoContact(s.env.m)
+        F_end = s.refs.force.value(s.duration) if contact else np.zeros(s.env.s)
+        self.refs = _constant_refs(s, F_end)
+        self.ref = self.refs(0.0)
+        self.model = s.plant.robot.model
+        n = s.plant.robot.n
+        self.fields = [(s.plant, "q", "q"), (s.plant, "v", "v")]
+        self.fields += [(s.observer, a, k) for a, k in s.observer.state_fields]
+        self.fields += [(s.controller, a, k) for a, k in s.controller.state_fields]
+        self.sizes = [n if k == "q" else np.size(getattr(o, a)) for o, a, k in self.fields]
+        self.with_dJ = bool(getattr(s.controller, "needs_jdot", True))
+        q, _ = s.plant.measure()
+        s.observer.observe(q)  # the state is taken after the observer has seen q_k
+
+    # ----------------------------------------------------------- state access
+    def get(self) -> list[np.ndarray]:
+        return [np.array(getattr(o, a), dtype=float, copy=True) for o, a, _ in self.fields]
+
+    def set(self, state: list[np.ndarray]) -> None:
+        for (o, a, _), x in zip(self.fields, state):
+            setattr(o, a, np.array(x, dtype=float, copy=True))
+        self.sim.plant._measured = None
+        self.sim.observer.clear_pending()
+
+    def plus(self, state, dz: np.ndarray) -> list[np.ndarray]:
+        out, i = [], 0
+        for (_, _, kind), x, size in zip(self.fields, state, self.sizes):
+            d = dz[i:i + size]
+            out.append(pin.integrate(self.model, x, d) if kind == "q" else x + d.reshape(np.shape(x)))
+            i += size
+        return out
+
+    def minus(self, a, b) -> np.ndarray:
+        """a - b in tangent coordinates."""
+        parts = [pin.difference(self.model, y, x) if kind == "q" else np.ravel(x - y)
+                 for (_, _, kind), x, y in zip(self.fields, a, b)]
+        return np.concatenate(parts)
+
+    # ------------------------------------------------------------ the period
+    def period(self) -> None:
+        """One control period, as the loop of :class:`~hpf_pin.simulation.Simulation` runs it."""
+        s = self.sim
+        plant, obs, ctrl, env = s.plant, s.observer, s.controller, s.env
+        q, F_e = plant.measure()
+        q_hat, v_hat = obs.estimate(q)
+        M, C, G = s.nominal.dynamics(q, v_hat)
+        X, J, dJ = s.kinematics.kinematics(q, v_hat, self.with_dJ)
+        terms = ModelTerms(M, C, G, X, J, dJ)
+        F = env.force(F_e)
+        tau_e = J.T @ F_e
+        tau = ctrl.step(0.0, q, v_hat, F, tau_e, terms, self.ref)
+        if s.clip_torque:
+            tau = np.clip(tau, -s.effort_limit, s.effort_limit)
+        obs.advance(q, tau, tau_e, terms)
+        plant.step(tau, s.dt)
+        q1, _ = plant.measure()
+        obs.observe(q1)
+
+    def step_map(self, state) -> list[np.ndarray]:
+        self.set(state)
+        self.period()
+        return self.get()
+
+    def settle(self, t_max: float) -> tuple[bool, float]:
+        """Run the loop for up to t_max [s]; False (and the last finite state) if it diverges."""
+        s = self.sim
+        steps = int(round(t_max / s.dt))
+        window = max(1, int(round(0.05 / s.dt)))
+        last_good = self.get()
+        for k in range(steps):
+            self.period()
+            if not np.abs(s.plant.v).max() <= s.max_velocity:  # also catches NaN
+                self.set(last_good)  # linearise where it was still finite
+                return False, k * s.dt
+            if k % window == 0:
+                last_good = self.get()
+        return True, steps * s.dt
+
+    def equilibrium(self, iterations: int = 20, tol: float = 1e-10) -> bool:
+        """Newton's method on Phi(z) = z from the current state; True if it converged."""
+        for _ in range(iterations):
+            z = self.get()
+            r = self.minus(self.step_map(z), z)
+            if not np.all(np.isfinite(r)):
+                self.set(z)
+                return False
+            if np.abs(r).max() < tol:
+                self.set(z)
+                return True
+            A = linearise(self)
+            try:
+                dz = -np.linalg.solve(A - np.eye(len(r)), r)
+            except np.linalg.LinAlgError:
+                return False
+            self.set(self.plus(z, dz))
+        return False
+
+
+def linearise(loop: _Loop, eps: float = 1e-7) -> np.ndarray:
+    """The Jacobian of the one-period map at the loop's current state (central differences)."""
+    z0 = loop.get()
+    dim = sum(loop.sizes)
+    A = np.empty((dim, dim))
+    base = loop.step_map(z0)
+    for i in range(dim):
+        e = np.zeros(dim)
+        e[i] = eps
+        zp = loop.step_map(loop.plus(z0, e))
+        zm = loop.step_map(loop.plus(z0, -e))
+        A[:, i] = (loop.minus(zp, base) - loop.minus(zm, base)) / (2 * eps)
+    loop.set(z0)
+    return A
+
+
+def _dominant_joints(loop: _Loop, vec: np.ndarray, names: list[str], share: float = 0.2) -> list[str]:
+    n = len(names)
+    w = np.abs(vec[:n]) ** 2 + np.abs(vec[n:2 * n]) ** 2  # plant q and v parts
+    for (o, a, k), size, start in zip(loop.fields[2:], loop.sizes[2:], np.cumsum(loop.sizes)[1:-1]):
+        if size == n:  # observer (or controller) state per joint
+            w = w + np.abs(vec[start:start + n]) ** 2
+    if w.sum() == 0:
+        return []
+    w = w / w.sum()
+    order = np.argsort(-w)
+    return [names[i] for i in order if w[i] >= share] or [names[order[0]]]
+
+
+def _free_space(sim: Simulation) -> tuple[float, list[float]]:
+    """(radius without the neutral modes, |lambda| of the neutral modes) at q0 in free space."""
+    loop = _Loop(sim, contact=False)
+    A = linearise(loop)
+    lam, V = np.linalg.eig(A)
+    n = sim.plant.robot.n
+    q0 = loop.get()[0]
+    J = sim.kinematics.jacobian(q0)
+    U = sim.env.U_s  # (m, s) force directions
+    neutral_idx = []
+    for i in np.argsort(np.abs(np.abs(lam) - 1.0)):
+        if len(neutral_idx) == sim.env.s or abs(abs(lam[i]) - 1.0) > _NEUTRAL_TOL:
+            break
+        dX = J @ np.real(V[:n, i])
+        if np.linalg.norm(dX) > 0 and np.linalg.norm(U.T @ dX) >= 0.7 * np.linalg.norm(dX):
+            neutral_idx.append(i)
+    rest = np.delete(np.abs(lam), neutral_idx)
+    return (float(rest.max()) if rest.size else 0.0), [float(abs(lam[i])) for i in neutral_idx]
+
+
+def check_stability(sim: Simulation, t_settle: float = 2.0) -> StabilityReport:
+    """Linearise ``sim``'s closed loop in contact and in free space (see the module doc).
+
+    The in-contact point: the loop runs t_settle [s] with the held references, then
+    Newton's method on the period map finds the equilibrium nearby.
+    """
+    loop = _Loop(sim, contact=True)
+    finite, t_used = loop.settle(t_settle)
+    settled = finite and loop.equilibrium()
+    note = "" if settled else ("the loop diverged while settling" if not finite
+                               else "no equilibrium found near where the loop settled")
+    A = linearise(loop)
+    lam, V = np.linalg.eig(A) if np.all(np.isfinite(A)) else (np.array([np.inf]), np.ones((len(A), 1)))
+    i = int(np.argmax(np.abs(lam)))
+    radius = float(np.abs(lam[i]))
+    joints = _dominant_joints(loop, V[:, i], sim.plant.robot.joint_names) if np.isfinite(radius) else []
+    q, F_e = loop.sim.plant.measure()
+    F = loop.sim.env.force(F_e)
+    free, neutral = _free_space(sim)
+    stable = bool(radius < 1.0 and free < 1.0 and settled)
+    if not settled and radius < 1.0:
+        note += "; counted as unstable"
+    return StabilityReport(radius, stable, joints, free, neutral, settled, t_used,
+                           [float(x) for x in F], note)
