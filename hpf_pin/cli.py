@@ -2,7 +2,7 @@
 
     hpf-pin run [CONFIG] [--out DIR] [--duration S] [--viz [--zmq-url URL] [--viz-rate N] [--viz-wait]]
     hpf-pin compare CONFIG [--out DIR] [--duration S] [--workers N]
-    hpf-pin inspect [CONFIG]
+    hpf-pin inspect [CONFIG] [--json]
     hpf-pin view DIR [--html FILE] [--zmq-url URL] [--fps N]
     hpf-pin serve
 
@@ -95,10 +95,12 @@ def _cmd_run(args) -> int:
         if viewer is not None and args.viz_wait:
             print("hpf-pin: waiting for a browser to open the viewer (Ctrl-C to give up)", file=sys.stderr, flush=True)
             viewer.wait_for_browser()
+        if not args.no_check:
+            _stability_warning(sim)
         print(f"hpf-pin: running {cfg.name} ({path}), {cfg.simulation.duration:g} s at dt = {cfg.simulation.dt:g} s",
               file=sys.stderr)
         result = sim.run(progress=not args.no_progress, on_step=view)
-        metrics = save_run(result, cfg, out, figure=not args.no_figure, csv=args.csv)
+        metrics = save_run(result, sim.config, out, figure=not args.no_figure, csv=args.csv)
         if view is not None:
             view.finish(result)
     finally:
@@ -121,67 +123,38 @@ def _cmd_run(args) -> int:
     return 0
 
 
-def inspect_model(cfg, stream=None) -> dict:
-    """Print the model of a config: joints, masses, frames, the tool pose at q0 and a gain check.
-
-    The check is rough: per joint, K_d dt / M_ii(q0) must stay below 2 for the discrete
-    damping loop (and the observer's K1 dt, K2 dt^2 well below 1).
-    """
-    import numpy as np
-
-    from .scenario import build_models
-    from .schema import as_vector
-
-    stream = sys.stdout if stream is None else stream
-    models = build_models(cfg)
-    robot, nominal = models.actual, models.nominal
-    model = robot.model
-    q0 = as_vector(cfg.robot.q0, robot.n, "robot.q0")
-    P = lambda *a: print(*a, file=stream)  # noqa: E731
-    P(f"robot {robot.name}: {cfg.urdf_path()}")
-    P(f"  n = {robot.n} joints, task {robot.task} {list(robot.task_axes)} (m = {robot.m}), tool frame {robot.ee_frame!r}")
-    P(f"  {'joint':<22} {'type':<22} {'lower':>8} {'upper':>8} {'effort':>8} {'mass':>8} {'nominal':>8}")
-    for i in range(1, model.njoints):
-        j = model.joints[i]
-        lo, hi = model.lowerPositionLimit[j.idx_q], model.upperPositionLimit[j.idx_q]
-        P(f"  {model.names[i]:<22} {j.shortname():<22} {lo:>8.3f} {hi:>8.3f} {model.effortLimit[j.idx_v]:>8.1f} "
-          f"{model.inertias[i].mass:>8.3f} {nominal.model.inertias[i].mass:>8.3f}")
-    P(f"  total mass {sum(model.inertias[i].mass for i in range(1, model.njoints)):.3f} kg "
-      f"(nominal {sum(nominal.model.inertias[i].mass for i in range(1, model.njoints)):.3f} kg)")
-    frames = [f.name for f in model.frames]
-    P(f"  frames: {', '.join(frames)}")
-    T = robot.ee_placement(q0)
-    P(f"  tool at q0: position {np.round(T.translation, 4).tolist()} m")
-    P(f"  tool rotation at q0: {np.round(T.rotation, 3).tolist()}")
-    X, J, _ = robot.kinematics(q0, np.zeros(robot.n))
-    w = robot.manipulability(J)
-    P(f"  task X(q0) = {np.round(X, 4).tolist()}, manipulability {w:.3g}")
-    M0 = nominal.mass_matrix(q0)
-    dt = float(cfg.simulation.dt)
-    report = {"manipulability": w, "joints": []}
-    ctrl = cfg.controller
-    if hasattr(ctrl, "K_d"):
-        K_d = as_vector(ctrl.K_d, robot.n, "controller.K_d")
-        P(f"  gain check at q0, dt = {dt:g} s (K_d dt / M0_ii < 2 for a stable damping loop; < 0.5 is comfortable):")
-        for i in range(robot.n):
-            r = K_d[i] * dt / M0[i, i]
-            flag = "ok" if r < 0.5 else ("marginal" if r < 2 else "UNSTABLE")
-            P(f"    {robot.joint_names[i]:<22} M0_ii {M0[i, i]:>9.4f} kg m^2  K_d {K_d[i]:>8.2f}  ratio {r:>7.3f}  {flag}")
-            report["joints"].append({"name": robot.joint_names[i], "M0_ii": float(M0[i, i]), "ratio": float(r)})
-    obs = cfg.observer
-    if hasattr(obs, "K2"):
-        K1 = as_vector(obs.K1, robot.n, "observer.K1")
-        K2 = as_vector(obs.K2, robot.n, "observer.K2")
-        P(f"  observer: max K1 dt = {K1.max() * dt:.3g}, max K2 dt^2 = {K2.max() * dt * dt:.3g} (keep well below 1)")
-    return report
+def _finite(x):
+    """JSON-safe: non-finite floats become None (nested)."""
+    if isinstance(x, float):
+        return x if x == x and abs(x) != float("inf") else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    return x
 
 
 def _cmd_inspect(args) -> int:
     from .config import load_config, preset_path
+    from .inspect import inspect_scenario
+    from .scenario import build_scenario
 
-    cfg = load_config(Path(args.config) if args.config else preset_path("paper"))
-    inspect_model(cfg)
+    cfg = load_config(Path(args.target) if args.target else preset_path("paper"))
+    sim = build_scenario(cfg)
+    report = inspect_scenario(sim, str(cfg.urdf_path()), stream=None if args.json else sys.stdout)
+    if args.json:
+        print(json.dumps(_finite(report)))
     return 0
+
+
+def _stability_warning(sim) -> None:
+    """One line on stderr if the linearised loop is unstable (see hpf_pin.stability)."""
+    from .stability import check_stability
+
+    rep = check_stability(sim)
+    if not rep.stable:
+        print(f"hpf-pin: warning: the linearised loop is unstable (robust terms and learning off): "
+              f"{rep.summary()}", file=sys.stderr, flush=True)
 
 
 def _cmd_view(args) -> int:
@@ -260,6 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-figure", action="store_true", help="skip figure.png")
     r.add_argument("--csv", action="store_true", help="also write log.csv (one row per control period)")
+    r.add_argument("--no-check", action="store_true", help="skip the closed-loop stability check before the run")
     r.add_argument("--viz", action="store_true", help="show the run live in a meshcat viewer (prints its URL)")
     r.add_argument("--zmq-url", help="with --viz: use the meshcat server at this ZeroMQ URL instead of starting one")
     r.add_argument("--viz-rate", type=_positive, metavar="N",
@@ -267,8 +241,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default: real time, 30 frames/s)")
     r.add_argument("--viz-wait", action="store_true", help="with --viz: start once a browser has the viewer open")
     r.set_defaults(func=_cmd_run)
-    i = sub.add_parser("inspect", help="print a config's model, tool pose at q0 and a gain check")
-    i.add_argument("config", nargs="?", help="scenario YAML (default: the paper preset)")
+    i = sub.add_parser("inspect", help="print a config's model, tool pose at q0, gains and closed-loop stability")
+    i.add_argument("target", nargs="?", help="scenario YAML (default: the paper preset)")
+    i.add_argument("--json", action="store_true", help="write one JSON object to stdout instead of the table")
     i.set_defaults(func=_cmd_inspect)
 
 
