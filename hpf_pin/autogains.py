@@ -29,12 +29,12 @@ from .errors import ConfigError
 
 __all__ = ["AutoGains", "design_gains", "resolve_auto", "has_auto", "effort_limits"]
 
-C_D = 0.1  # w_d dt: damping-loop bandwidth per period [-]
+C_D = 0.3  # w_d dt: damping-loop bandwidth per period [-]
 C_O = 0.3  # w_o dt: observer bandwidth per period [-]
 ZETA = 0.7  # observer damping ratio [-]
-C_F = 0.05  # K_fp dt cap [-]
+C_F = 0.2  # K_fp dt cap [-]
 C_P = 0.05  # K_pp dt [-]
-BETA = 10.0  # force loop's static gain over the surface stiffness [-]
+BETA = 30.0  # force loop's static gain over the surface stiffness [-]
 R_C = 0.02  # controller robust gain per unit effort limit [-]
 R_O = 0.02  # observer robust gain per unit effort limit [-]
 SLOPE = 0.5  # robust term's slope in its layer, per unit linear gain [-]

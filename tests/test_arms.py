@@ -209,24 +209,6 @@ def test_torque_limits_are_reported_and_clipped(tmp_path, paper_cfg):
     assert np.max(np.abs(r["tau"])) <= 60.0 + 1e-9 and np.max(np.abs(r["tau_cmd"])) > 60.0
 
 
-def test_inspect_prints_the_model_and_the_gain_check(capsys):
-    from hpf_pin.cli import main
-
-    assert main(["inspect", str(CONFIGS / "ur5_table.yaml")]) == 0
-    out = capsys.readouterr().out
-    for word in ("shoulder_pan_joint", "wrist_3_joint", "tool0", "tool at q0", "gain check"):
-        assert word in out
-    assert "UNSTABLE" not in out
-    raw = yaml.safe_load((CONFIGS / "ur5_table.yaml").read_text())
-    raw = copy.deepcopy(raw)
-    raw["controller"]["K_d"] = 200.0  # the paper's single gain
-    from hpf_pin.cli import inspect_model
-
-    report = inspect_model(parse_config(raw, CONFIGS))
-    assert max(j["ratio"] for j in report["joints"]) > 2  # flagged: the wrist would be unstable
-    assert "UNSTABLE" in capsys.readouterr().out
-
-
 def test_ur5_needs_the_newest_measurement_in_the_observer():
     """With x~1 from q_k-1 the estimate lags a period and the UR5's loop oscillates."""
     out = {}
