@@ -3,6 +3,12 @@
 Every model quantity comes from Pinocchio. The hot loop calls :meth:`RobotModel.dynamics`
 and :meth:`RobotModel.kinematics` once per control period (:meth:`RobotModel.terms` is
 both); the single-quantity methods are for tests and tools.
+
+The joints are revolute, prismatic or continuous, about any axis. The configuration q
+(nq,) lives on the joint manifold (a continuous joint has the two coordinates cos, sin);
+velocities, torques and the chart (one value per DOF) have n = nv values. q moves only
+through :meth:`RobotModel.integrate` and :meth:`RobotModel.difference` (see
+:mod:`hpf_pin.manifold`).
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import DimensionError, FrameNotFound, ModelError
+from .manifold import JointManifold, is_continuous
 
 __all__ = ["RobotModel", "ModelTerms", "TASK_AXES", "TASKS"]
 
@@ -22,7 +29,7 @@ TASKS = ("position", "pose")
 
 
 class ModelTerms(NamedTuple):
-    """Model quantities at one (q, v), in SI units, world-aligned task coordinates."""
+    """Model quantities at one (q, v), in SI units, world-aligned task coordinates (n = nv)."""
 
     M: np.ndarray  # (n, n) joint-space inertia [kg m^2]
     C: np.ndarray  # (n, n) Christoffel-consistent Coriolis matrix [kg m^2/s]
@@ -55,6 +62,9 @@ class RobotModel:
     to the frame's orientation R. Its Jacobian is exactly dX/dq:
     J = [J_v; Jlog3(R R_ref^T) (R R_ref^T)^T J_w], with J_v, J_w the frame Jacobian
     in LOCAL_WORLD_ALIGNED.
+
+    Every q argument is a configuration (nq,); v, a (n,). "dX/dq" means along the
+    velocity: X(q (+) v dt) = X(q) + J v dt + O(dt^2).
     """
 
     def __init__(
@@ -80,7 +90,9 @@ class RobotModel:
         self.task_axes = tuple(task_axes) if task == "position" else ("x", "y", "z", "rx", "ry", "rz")
         self._rows = _axis_rows(self.task_axes) if task == "position" else np.arange(3)
         self.R_ref = np.eye(3)
-        self.n = model.nv  # joints
+        self.manifold = JointManifold(model)
+        self.n = model.nv  # joints (degrees of freedom)
+        self.nq = model.nq  # configuration coordinates (n + the number of continuous joints)
         self.m = len(self._rows) if task == "position" else 6  # task dimensions
         self.joint_names = [model.names[i] for i in range(1, model.njoints)]
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -112,7 +124,8 @@ class RobotModel:
         """Build from URDF text; ``gravity`` is the world gravity vector [m/s^2].
 
         ``joints`` lists the actuated joints (default: every non-fixed joint); the others
-        are locked at ``locked[name]`` [rad or m] (default 0, the neutral position).
+        are locked at ``locked[name]`` [rad or m; a continuous joint's angle] (default:
+        the neutral position).
         """
         try:
             model = pin.buildModelFromXML(xml)
@@ -135,7 +148,7 @@ class RobotModel:
 
     # ------------------------------------------------------------ hot-loop call
     def terms(self, q: np.ndarray, v: np.ndarray) -> ModelTerms:
-        """Everything the loop needs at (q [rad], v [rad/s]), from one pass of calls."""
+        """Everything the loop needs at (q (nq,), v [rad/s] (n,)), from one pass of calls."""
         M, C, G = self.dynamics(q, v)
         X, J, dJ = self.kinematics(q, v)
         return ModelTerms(M, C, G, X, J, dJ)
@@ -168,8 +181,8 @@ class RobotModel:
         # the rotation rows' derivative by a central difference along v (used only
         # by jdot_feedforward); the position rows are analytic
         eps = 1e-6 / max(1.0, float(np.max(np.abs(v))))
-        Jp = self._pose_jacobian(q + eps * v)
-        Jm = self._pose_jacobian(q - eps * v)
+        Jp = self._pose_jacobian(self.integrate(q, eps * v))
+        Jm = self._pose_jacobian(self.integrate(q, -eps * v))
         dJ = np.vstack([dJ_v, (Jp[3:] - Jm[3:]) / (2 * eps)])
         return X, J, dJ
 
@@ -241,13 +254,40 @@ class RobotModel:
         self._check_q(q, v, a)
         return pin.rnea(self.model, self.data, q, v, a).copy()
 
+    # ----------------------------------------------------- the joint manifold
+    def chart(self, q: np.ndarray) -> np.ndarray:
+        """One value per DOF (n,) of the configuration q (nq,): a continuous joint's angle
+        atan2(sin, cos) [rad], the coordinate itself otherwise (q itself when nq == n)."""
+        return self.manifold.chart(q)
+
+    def from_chart(self, theta: np.ndarray) -> np.ndarray:
+        """The configuration (nq,) of one value per DOF theta (n,) [rad or m]."""
+        return self.manifold.from_chart(theta)
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """q (+) dq (nq,): ``pin.integrate``, or q + dq when nq == n; dq (n,) [rad or m]."""
+        return self.manifold.integrate(q, dq)
+
+    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """q1 (-) q0 (n,) [rad or m]: ``pin.difference``, or q1 - q0 when nq == n."""
+        return self.manifold.difference(q0, q1)
+
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (nq,): every chart value 0."""
+        return self.manifold.neutral()
+
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) URDF position limits (n,) in the chart [rad or m]; [-pi, pi] for a
+        continuous joint."""
+        return self.manifold.position_limits()
+
     # ------------------------------------------------------------- helpers
     def frame_names(self) -> list[str]:
         return [f.name for f in self.model.frames]
 
     @property
     def effort_limit(self) -> np.ndarray:
-        """URDF effort limits per joint [N m] (inf where the URDF gives none)."""
+        """URDF effort limits per DOF (n,) [N m] (inf where the URDF gives none)."""
         e = np.asarray(self.model.effortLimit, dtype=float).copy()
         e[e <= 0] = np.inf
         return e
@@ -256,8 +296,12 @@ class RobotModel:
         """Yoshikawa's measure sqrt(det(J J^T)) of a task Jacobian."""
         return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
 
-    def _check_q(self, *arrays: np.ndarray) -> None:
-        for a in arrays:
+    def _check_q(self, q: np.ndarray, *vectors: np.ndarray) -> None:
+        if np.shape(q) != (self.nq,):
+            raise DimensionError(f"expected a configuration of {self.nq} coordinates, got shape {np.shape(q)}"
+                                 + (" (a continuous joint has two: cos, sin; see from_chart)" if self.nq != self.n
+                                    else ""))
+        for a in vectors:
             if np.shape(a) != (self.n,):
                 raise DimensionError(f"expected a vector of {self.n} joint values, got shape {np.shape(a)}")
 
@@ -286,9 +330,13 @@ def lock_plan(model: pin.Model, joints: Optional[Sequence[str]], locked: dict[st
     q_ref = pin.neutral(model)
     for name, value in locked.items():
         jm = model.joints[model.getJointId(name)]
-        if jm.nq != 1:
-            raise ModelError(f"robot.locked: joint {name!r} has {jm.nq} coordinates; only 1-DOF joints can be set")
-        q_ref[jm.idx_q] = float(value)
+        if is_continuous(jm):  # the angle, as (cos, sin)
+            q_ref[jm.idx_q:jm.idx_q + 2] = np.cos(float(value)), np.sin(float(value))
+        elif jm.nq == 1 and jm.nv == 1:
+            q_ref[jm.idx_q] = float(value)
+        else:
+            raise ModelError(f"robot.locked: joint {name!r} ({jm.shortname()}) has nq={jm.nq}, nv={jm.nv}; "
+                             "only 1-DOF joints can be set (leave it out to lock it at its neutral configuration)")
     return (lock_ids, q_ref) if lock_ids else None
 
 
@@ -299,6 +347,7 @@ def _select_joints(model: pin.Model, joints: Optional[Sequence[str]], locked: di
 
 
 def _check_serial_fixed_base(model: pin.Model) -> None:
+    """A chain of 1-DOF joints (nv = 1; nq = 1, or 2 for a continuous joint) from the base."""
     if model.njoints <= 1 or model.nv == 0:
         raise ModelError("the URDF has no actuated joint (every joint is fixed)")
     for i in range(1, model.njoints):
@@ -309,10 +358,10 @@ def _check_serial_fixed_base(model: pin.Model) -> None:
                 f"joint {model.names[i]!r} is a floating base ({kind}); only fixed-base arms are supported "
                 "(list a serial chain in robot.joints to lock the base)"
             )
-        if jm.nq != jm.nv or jm.nv != 1:
+        if jm.nv != 1 or not (jm.nq == 1 or is_continuous(jm)):
             raise ModelError(
-                f"joint {model.names[i]!r} ({kind}) has nq={jm.nq}, nv={jm.nv}; "
-                "only single-DOF revolute or prismatic joints are supported"
+                f"joint {model.names[i]!r} ({kind}) has nq={jm.nq}, nv={jm.nv}; only 1-DOF joints "
+                "(revolute, prismatic, continuous) are supported: leave it out of robot.joints to lock it"
             )
         if model.parents[i] != i - 1:
             raise ModelError(

@@ -105,5 +105,5 @@ def test_tree_is_rejected():
 
 
 def test_wrong_shape_is_rejected(two_link):
-    with pytest.raises(ValueError, match="2 joint values"):
+    with pytest.raises(ValueError, match="configuration of 2 coordinates"):
         two_link.mass_matrix(np.zeros(3))
