@@ -4,8 +4,10 @@
 
 The control torque is held over the control period, which the plant integrates in
 ``substeps`` steps of RK4 (default) or semi-implicit Euler. Accelerations come from
-Pinocchio's ABA on the actual model. Only q and the measured contact force F_e leave
-the plant; the true velocity is kept for logging and for the oracle observer.
+Pinocchio's ABA on the actual model. q lives on the joint manifold and advances by
+q (+) dq (:meth:`RobotModel.integrate`); RK4's stages are q (+) h/2 v, and its step
+q (+) h/6 (v + 2 v2 + 2 v3 + v4). Only q and the measured contact force F_e leave the
+plant; the true velocity is kept for logging and for the oracle observer.
 """
 
 from __future__ import annotations
@@ -23,7 +25,10 @@ __all__ = ["Plant"]
 
 
 class Plant:
-    """State (q [rad], v [rad/s]) of the actual arm in contact with the environment."""
+    """State (q (nq,), v [rad/s] (n,)) of the actual arm in contact with the environment.
+
+    ``q0`` is a configuration (nq,) (see :meth:`RobotModel.from_chart`).
+    """
 
     def __init__(
         self,
@@ -92,29 +97,29 @@ class Plant:
         """Hold tau [N m] for dt [s]."""
         h = dt / self.substeps
         q, v, t = self.q, self.v, self.t
-        f = self.acceleration
+        f, step = self.acceleration, self.robot.integrate  # q (+) dq
         known, self._measured = self._measured, None  # the contact at the current state, from measure()
         for _ in range(self.substeps):
             if self.integrator == "rk4":
                 a1 = f(t, q, v, tau, known)
-                q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+                q2, v2 = step(q, 0.5 * h * v), v + 0.5 * h * a1
                 a2 = f(t + 0.5 * h, q2, v2, tau)
-                q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+                q3, v3 = step(q, 0.5 * h * v2), v + 0.5 * h * a2
                 a3 = f(t + 0.5 * h, q3, v3, tau)
-                q4, v4 = q + h * v3, v + h * a3
+                q4, v4 = step(q, h * v3), v + h * a3
                 a4 = f(t + h, q4, v4, tau)
-                q = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+                q = step(q, (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4))
                 v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             else:
                 v = v + h * f(t, q, v, tau, known)
-                q = q + h * v
+                q = step(q, h * v)
             known = None
             t += h
         self.q, self.v, self.t = q, v, t
 
     # -------------------------------------------------------- measurements
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
-        """What leaves the plant: (q [rad], F_e [N])."""
+        """What leaves the plant: (q (nq,), F_e [N])."""
         self._measured = self.contact(self.q, self.v)
         return self.q.copy(), self._measured[2]
 

@@ -1,4 +1,9 @@
-"""The observer interface: joint velocity estimates from measured joint positions."""
+"""The observer interface: joint velocity estimates from measured joint positions.
+
+Configurations q, q^ (nq,) live on the joint manifold: an observer advances its q^ by
+``nominal.integrate`` and takes its innovation by ``nominal.difference``; velocities
+have n = nv values.
+"""
 
 from __future__ import annotations
 
@@ -19,7 +24,7 @@ class ObserverContext:
 
     nominal: RobotModel
     dt: float  # [s] control period
-    q0: np.ndarray  # [rad] initial joint positions (measured)
+    q0: np.ndarray  # (nq,) initial configuration (measured), on the joint manifold
     true_velocity: Optional[Callable[[], np.ndarray]] = None  # the oracle's privilege
 
 
@@ -34,7 +39,7 @@ class Observer(ABC):
 
     @abstractmethod
     def observe(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q_hat [rad], v_hat [rad/s]) at the measurement q [rad]."""
+        """(q_hat (nq,), v_hat [rad/s] (n,)) at the measured configuration q (nq,)."""
 
     def advance(self, q: np.ndarray, tau: np.ndarray, tau_e: np.ndarray, terms: ModelTerms) -> None:
         """Propagate over one period with torque tau and contact torque tau_e [N m] held."""

@@ -1,6 +1,6 @@
 """Finite difference of q through a first-order low-pass filter: what practitioners do.
 
-    v_raw[k] = (q[k] - q[k-1]) / dt
+    v_raw[k] = (q[k] (-) q[k-1]) / dt       (the manifold difference, RobotModel.difference)
     v^[k]    = v^[k-1] + a (v_raw[k] - v^[k-1]),   a = 1 - exp(-2 pi f_c dt)
 
 i.e. the exact zero-order-hold discretisation of dv^/dt = 2 pi f_c (v_raw - v^). The
@@ -30,12 +30,13 @@ class FDConfig(Strict):
 
 
 class FiniteDifferenceObserver(Observer):
-    """State: the previous measurement q[k-1] [rad] and the filtered estimate v^ [rad/s]."""
+    """State: the previous measurement q[k-1] (nq,) and the filtered estimate v^ [rad/s]."""
 
     name = "fd"
 
     def __init__(self, cfg: FDConfig, ctx: ObserverContext):
         n = ctx.nominal.n
+        self.robot = ctx.nominal
         self.cfg = cfg
         self.dt = ctx.dt
         self.q0 = np.asarray(ctx.q0, dtype=float).copy()
@@ -52,7 +53,7 @@ class FiniteDifferenceObserver(Observer):
         if self._first:  # no previous sample: keep v^0
             self._first = False
         else:
-            v_raw = (q - self.q_prev) / self.dt
+            v_raw = self.robot.difference(self.q_prev, q) / self.dt
             self.v_hat = self.v_hat + self.a * (v_raw - self.v_hat)
         self.q_prev = np.array(q, dtype=float)
         return self.q_prev, self.v_hat

@@ -3,8 +3,11 @@
 This is a reconstruction, not a transcription: ref. [24]'s equations were not at hand,
 so this is the standard Khalil-type high-gain observer of its class, per joint:
 
-    dq^/dt = v^ + (alpha1/eps) (q - q^)
-    dv^/dt = (alpha2/eps^2) (q - q^) [+ M0^-1(q) (tau - tau_e - C0(q, v^) v^ - G0(q))]
+    dq^/dt = v^ + (alpha1/eps) (q (-) q^)
+    dv^/dt = (alpha2/eps^2) (q (-) q^) [+ M0^-1(q) (tau - tau_e - C0(q, v^) v^ - G0(q))]
+
+with q (-) q^ the manifold difference (:meth:`RobotModel.difference`; q - q^ unless a
+joint is continuous), and q^ advanced by q^ (+) dt dq^/dt.
 
 with s^2 + alpha1 s + alpha2 Hurwitz (alpha1, alpha2 > 0); the bracketed model term is
 optional (``model_term``, off by default: with a poor nominal model its error enters v^
@@ -61,17 +64,18 @@ class HGOConfig(Strict):
     eps: Num = Field(0.01, gt=0)  # [s] final eps
     model_term: bool = False  # add M0^-1 (tau - tau_e - C0 v^ - G0)
     anti_peaking: Optional[Union[GainRamp, EstimateSaturation]] = Field(None, discriminator="type")
-    q_hat0: Vec | None = None  # [rad]; default: the measured q(0)
+    q_hat0: Vec | None = None  # [rad] one per DOF (a continuous joint's angle); default: the measured q(0)
     v_hat0: Vec | None = None  # [rad/s]; default: zero
 
 
 class HighGainObserver(Observer):
-    """State: q^ [rad], v^ [rad/s] and the period count (for the gain ramp)."""
+    """State: q^ (nq,), v^ [rad/s] and the period count (for the gain ramp)."""
 
     name = "hgo"
 
     def __init__(self, cfg: HGOConfig, ctx: ObserverContext):
         n = ctx.nominal.n
+        self.robot = robot = ctx.nominal
         self.cfg = cfg
         self.dt = ctx.dt
         self.alpha1 = as_vector(cfg.alpha1, n, "observer.alpha1")
@@ -91,7 +95,8 @@ class HighGainObserver(Observer):
             self.v_max = as_vector(ap.v_max, n, "observer.anti_peaking.v_max")
             if not np.all(self.v_max > 0):
                 raise ConfigError(f"observer.anti_peaking.v_max: must be > 0, got {self.v_max.tolist()}")
-        self.q_hat0 = as_vector(ctx.q0 if cfg.q_hat0 is None else cfg.q_hat0, n, "observer.q_hat0")
+        self.q_hat0 = (np.array(ctx.q0, dtype=float) if cfg.q_hat0 is None
+                       else robot.from_chart(as_vector(cfg.q_hat0, n, "observer.q_hat0")))
         self.v_hat0 = as_vector(0.0 if cfg.v_hat0 is None else cfg.v_hat0, n, "observer.v_hat0")
         self.reset()
 
@@ -121,11 +126,11 @@ class HighGainObserver(Observer):
     def advance(self, q, tau, tau_e, terms: ModelTerms) -> None:
         dt = self.dt
         eps = self.eps(self.k * dt)
-        e = q - self.q_hat  # [rad]
+        e = self.robot.difference(self.q_hat, q)  # q (-) q^ [rad]
         dv = (self.alpha2 / (eps * eps)) * e
         if self.cfg.model_term:
             # C0 and the model term are evaluated at the estimate the controller saw
             dv = dv + np.linalg.solve(terms.M, tau - tau_e - terms.C @ self._v_out - terms.G)
         self.v_hat = self.v_hat + dt * dv
-        self.q_hat = self.q_hat + dt * (self.v_hat + (self.alpha1 / eps) * e)
+        self.q_hat = self.robot.integrate(self.q_hat, dt * (self.v_hat + (self.alpha1 / eps) * e))
         self.k += 1

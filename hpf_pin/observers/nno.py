@@ -5,9 +5,13 @@
     dW^_o/dt = +Gamma_o^-1 xi_o(x1, x^2) x~1^T                     (ERRATA 3)
     v_o = +[psi_M ||M0^-1 (tau - tau_e)|| / (lambda_min(M0^-1) - psi_M) + rho_o] sgn(x~1)
                                                                    (ERRATA 1)
-with x~1 = q - x^1. Departures from the printed text: the signs of Eqs. (27) and (28)
+with x~1 = q (-) x^1. Departures from the printed text: the signs of Eqs. (27) and (28)
 (ERRATA 1, 3), the squared RBF norm (ERRATA 9), ``gamma`` is Gamma^-1 (ERRATA 10), and
 the optional boundary layer sat(x~1/phi) for sgn (ERRATA 16).
+
+On the joint manifold: x^1 (nq,) is a configuration and advances by x^1 (+) dt x^2;
+x~1 = q (-) x^1 is the manifold difference (:meth:`RobotModel.difference`, q - x^1
+unless a joint is continuous); the network's input is (chart(q), x^2), n values each.
 
 Discretisation (ERRATA 15): explicit Euler rings at the paper's gains at 1 kHz, so the
 default is semi-implicit Euler: x^2 is updated first and x^1 uses the new x^2. The step
@@ -54,18 +58,19 @@ class NNOConfig(Strict):
     integrator: Literal["semi_implicit", "euler"] = "semi_implicit"
     model_term: Literal["paper", "nominal"] = "paper"  # "nominal": also feed forward -M0^-1 (C0 x^2 + G0)
     innovation: Literal["current", "previous"] = "current"  # which measurement x~1 uses (see module doc)
-    q_hat0: Vec | None = None  # [rad]; default: the measured q(0)
+    q_hat0: Vec | None = None  # [rad] one per DOF (a continuous joint's angle); default: the measured q(0)
     v_hat0: Vec | None = None  # [rad/s]; default: zero
 
 
 class NNObserver(Observer):
-    """State: x^1 [rad], x^2 [rad/s] and the weights W^_o (N x n)."""
+    """State: x^1 (nq,), x^2 [rad/s] (n,) and the weights W^_o (N x n)."""
 
     name = "nno"
 
     def __init__(self, cfg: NNOConfig, ctx: ObserverContext):
         robot = ctx.nominal
         n = robot.n
+        self.robot, self.n = robot, n
         self.cfg = cfg
         self.dt = ctx.dt
         self.K1 = as_vector(cfg.K1, n, "observer.K1")
@@ -81,7 +86,8 @@ class NNObserver(Observer):
             if self.psi_M >= lam0:
                 raise ConfigError(f"observer.psi_M: {self.psi_M:g} must be below lambda_min(M0^-1) = {lam0:.4g} "
                                   "at q0 (Assumption 2), or the robust gain of Eq. (28) is undefined")
-        self.x1_0 = as_vector(ctx.q0 if cfg.q_hat0 is None else cfg.q_hat0, n, "observer.q_hat0")
+        self.x1_0 = (np.array(ctx.q0, dtype=float) if cfg.q_hat0 is None
+                     else robot.from_chart(as_vector(cfg.q_hat0, n, "observer.q_hat0")))
         self.x2_0 = as_vector(0.0 if cfg.v_hat0 is None else cfg.v_hat0, n, "observer.v_hat0")
         self._xin = np.zeros(2 * n)
         self.reset()
@@ -89,7 +95,7 @@ class NNObserver(Observer):
     def reset(self) -> None:
         self.x1 = self.x1_0.copy()
         self.x2 = self.x2_0.copy()
-        self.W = np.zeros((self.net.N, len(self.x1)))
+        self.W = np.zeros((self.net.N, self.n))
         self._last = None
 
     def observe(self, q):
@@ -106,18 +112,18 @@ class NNObserver(Observer):
     def _update(self, q_meas, q, tau, tau_e, terms: ModelTerms) -> None:
         """One semi-implicit (or explicit) Euler step over the last period.
 
-        ``q_meas`` [rad] gives the innovation x~1; ``q``, ``tau``, ``tau_e`` and ``terms``
+        ``q_meas`` (nq,) gives the innovation x~1; ``q``, ``tau``, ``tau_e`` and ``terms``
         are those of the period being integrated.
         """
-        dt = self.dt
-        x1t = q_meas - self.x1  # x~1 [rad]
+        dt, robot = self.dt, self.robot
+        x1t = robot.difference(self.x1, q_meas)  # x~1 = q (-) x^1 [rad]
         u = tau - tau_e
         if self._nominal_term:
             u = u - terms.C @ self.x2 - terms.G
         a = np.linalg.solve(terms.M, u)  # M0^-1 (tau - tau_e [- C0 x^2 - G0]) [rad/s^2]
         xin = self._xin
-        n = len(q)
-        xin[:n] = q
+        n = self.n
+        xin[:n] = robot.chart(q)
         xin[n:] = self.x2
         xi = self.net.features(xin)
         gain = self.rho
@@ -132,7 +138,7 @@ class NNObserver(Observer):
             self.W += (dt * self.gamma) * np.outer(xi, x1t)
         if self.cfg.integrator == "semi_implicit":
             self.x2 = self.x2 + dt * dx2
-            self.x1 = self.x1 + dt * self.x2
+            self.x1 = robot.integrate(self.x1, dt * self.x2)
         else:
-            self.x1 = self.x1 + dt * self.x2
+            self.x1 = robot.integrate(self.x1, dt * self.x2)
             self.x2 = self.x2 + dt * dx2
