@@ -23,7 +23,7 @@ class Reference(NamedTuple):
     X_d: np.ndarray  # (m,) [m]
     dX_d: np.ndarray  # [m/s]
     ddX_d: np.ndarray  # [m/s^2]
-    x_d: np.ndarray  # (n,) joint posture [rad]
+    x_d: np.ndarray  # (n,) joint posture, one value per DOF (the chart: a continuous joint's angle) [rad]
     dx_d: np.ndarray  # [rad/s]
     ddx_d: np.ndarray  # [rad/s^2]
 
@@ -50,4 +50,5 @@ class Controller(ABC):
     @abstractmethod
     def step(self, t: float, q: np.ndarray, v_hat: np.ndarray, F: np.ndarray, tau_e: np.ndarray,
              terms: ModelTerms, ref: Reference) -> np.ndarray:
-        """Torque tau [N m] at time t [s] from q [rad], v_hat [rad/s], F [N] and tau_e [N m]."""
+        """Torque tau [N m] at time t [s] from the configuration q (nq,), v_hat [rad/s], F [N]
+        and tau_e [N m]."""

@@ -16,8 +16,10 @@ So s^ > 0 means "faster than the reference", and -K_d s^ is a damping term: ever
 dissipative term of every controller here opposes s^.
 
 The bracketed -J+ dJ v^ is optional (``jdot_feedforward``, Eq. 34), as in HPFTC. So is a
-null-space posture gain ``K_np``: dx_d becomes dx_d - K_np (q - x_d) in the J- part (the
+null-space posture gain ``K_np``: dx_d becomes dx_d - K_np (q (-) x_d) in the J- part (the
 paper's J- e^_x2 only damps the null-space motion, so a redundant arm's posture drifts).
+q (-) x_d is the manifold difference from the configuration of the posture x_d (given one
+value per DOF): q - x_d, wrapped to [-pi, pi] for a continuous joint.
 """
 
 from __future__ import annotations
@@ -93,6 +95,7 @@ class HybridReference:
         self.K_np = None if K_np is None or not np.any(K_np) else np.asarray(K_np, dtype=float)
         self.damping = float(damping)
         self.jdot_feedforward = bool(jdot_feedforward)
+        self.robot = ctx.nominal  # for q (-) x_d
         self.I_n = np.eye(ctx.nominal.n)
 
     def __call__(self, q: np.ndarray, v_hat: np.ndarray, F: np.ndarray, terms: ModelTerms,
@@ -108,7 +111,8 @@ class HybridReference:
         e_X2 = X2 - ref.dX_d  # e^_X2 [m/s]
         dx_r, ddx_r = ref.dx_d, ref.ddx_d  # joint-space reference of the null-space term
         if self.K_np is not None:
-            dx_r = dx_r - self.K_np * (q - ref.x_d)
+            robot = self.robot
+            dx_r = dx_r - self.K_np * robot.difference(robot.from_chart(ref.x_d), q)  # K_np (q (-) x_d)
             ddx_r = ddx_r - self.K_np * (v_hat - ref.dx_d)
         dq_r = Jp @ (Kp @ (ref.dF_d - self.K_fp * e_F) + Km @ (ref.dX_d - self.K_pp * e_X)) + Jm @ dx_r
         ddq_r = Jp @ (Kp @ (ref.ddF_d - self.K_fp * e_F2) + Km @ (ref.ddX_d - self.K_pp * e_X2)) + Jm @ ddx_r
@@ -127,6 +131,7 @@ class HybridController(Controller):
 
     def __init__(self, cfg, ctx: ControllerContext):
         robot, env = ctx.nominal, ctx.env
+        self.robot = robot
         self.n, self.m, self.s = robot.n, env.m, env.s
         self.cfg = cfg
         self.dt = ctx.dt
@@ -149,9 +154,9 @@ class HybridController(Controller):
         """Parse the method's own gains (called before ``reset``)."""
 
     def net_input(self, q: np.ndarray, v_hat: np.ndarray) -> np.ndarray:
-        """The network input (q, v^), a reused buffer."""
+        """The network input (chart(q), v^) of 2n values, a reused buffer."""
         xin = self._xin
-        xin[: self.n] = q
+        xin[: self.n] = self.robot.chart(q)
         xin[self.n:] = v_hat
         return xin
 
@@ -195,5 +200,5 @@ class RBFHybridController(HybridController):
         self.s_hat = np.zeros(self.n)
 
     def features(self, q: np.ndarray, v_hat: np.ndarray) -> np.ndarray:
-        """xi(q, v^), shape (N,)."""
+        """xi(chart(q), v^), shape (N,)."""
         return self.net.features(self.net_input(q, v_hat))

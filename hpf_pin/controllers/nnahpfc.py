@@ -12,7 +12,7 @@ split and the same J+, J- as HPFTC (:mod:`.hybrid`):
     dV^/dt = -G_V x (sigma^'^T W^ s^)^T - kappa G_V ||s^|| V^
     v      = K_z (||Z^||_F + Z_B) s^,   Z^ = diag(W^, V^)
 
-with sigma^' = diag(sigma^)(I - diag(sigma^)), the input x = [1, c (q, v^, dq_r, ddq_r)]
+with sigma^' = diag(sigma^)(I - diag(sigma^)), the input x = [1, c (chart(q), v^, dq_r, ddq_r)]
 (c = ``input_scale``) and sigma^ = [1, sigmoid(V^^T x)] (the 1 is the output bias).
 W^(0) = 0 and V^(0) is uniform in +-``v_init`` (seeded), as Lewis does. The nominal part
 M0 ddq_r + C0 dq_r + G0 is fed forward and the network learns only the rest, as in
@@ -79,8 +79,8 @@ class NNAHPFC(HybridController):
 
     def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
         n, s_hat = self.n, sl.s_hat
-        x = self._x  # [1, c (q, v^, dq_r, ddq_r)]
-        x[1:n + 1] = q
+        x = self._x  # [1, c (chart(q), v^, dq_r, ddq_r)]
+        x[1:n + 1] = self.robot.chart(q)
         x[n + 1:2 * n + 1] = v_hat
         x[2 * n + 1:3 * n + 1] = sl.dq_r
         x[3 * n + 1:] = sl.ddq_r

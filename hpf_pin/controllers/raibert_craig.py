@@ -6,10 +6,11 @@ complement, so it runs on the same K split as every other controller here:
 
     a_X = ddX_d - K_v (X^_2 - dX_d) - K_p (X - X_d)                     [m/s^2]
     a_F = ddF_d - K_Fv (K X^_2 - dF_d) - K_Fp e_F - K_Fi int e_F dt     [N/s^2]
-    a_n = ddx_d - K_nv (v^ - dx_d) - K_np (q - x_d)                     [rad/s^2]
+    a_n = ddx_d - K_nv (v^ - dx_d) - K_np (q (-) x_d)                   [rad/s^2]
     tau = M0 [J+ (K- a_X + K+ a_F - dJ v^) + J- a_n] + C0(q, v^) v^ + G0 + J^T U_s F_d
 
-with e_F = F - F_d and X^_2 = J v^. Since F = K (X - X_e), ddF = K ddX, so K+ a_F is
+with e_F = F - F_d, X^_2 = J v^ and q (-) x_d the manifold difference from the posture's
+configuration (:meth:`RobotModel.difference`; q - x_d unless a joint is continuous). Since F = K (X - X_e), ddF = K ddX, so K+ a_F is
 the task acceleration that makes the force error obey a PI-D law (a force PI with
 damping on its rate). a_n acts only in the null space J- (zero for a square J). There
 is no learning and no robust term: model errors show as steady-state errors, which
@@ -55,7 +56,7 @@ class RaibertCraig(Controller):
     def __init__(self, cfg: RaibertCraigConfig, ctx: ControllerContext):
         env = ctx.env
         n, m, s = ctx.nominal.n, env.m, env.s
-        self.cfg, self.dt, self.n = cfg, ctx.dt, n
+        self.cfg, self.dt, self.n, self.robot = cfg, ctx.dt, n, ctx.nominal
         self.K, self.K_plus, self.K_minus, self.U_s = env.K, env.K_plus, env.K_minus, env.U_s
         self.K_p = as_vector(cfg.K_p, m, "controller.K_p")
         self.K_v = as_vector(cfg.K_v, m, "controller.K_v")
@@ -84,7 +85,8 @@ class RaibertCraig(Controller):
         e_F = F - ref.F_d  # [N]
         a_X = ref.ddX_d - self.K_v * (X2 - ref.dX_d) - self.K_p * (X - ref.X_d)
         a_F = ref.ddF_d - self.K_Fv * (self.K @ X2 - ref.dF_d) - self.K_Fp * e_F - self.K_Fi * self.int_e_F
-        a_n = ref.ddx_d - self.K_nv * (v_hat - ref.dx_d) - self.K_np * (q - ref.x_d)
+        e_x = self.robot.difference(self.robot.from_chart(ref.x_d), q)  # q (-) x_d [rad]
+        a_n = ref.ddx_d - self.K_nv * (v_hat - ref.dx_d) - self.K_np * e_x
         a_q = Jp @ (self.K_minus @ a_X + self.K_plus @ a_F - dJ @ v_hat) + Jm @ a_n
         tau = M @ a_q + C @ v_hat + G + J.T @ (self.U_s @ ref.F_d)
         self.int_e_F = self.int_e_F + self.dt * e_F
