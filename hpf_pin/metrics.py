@@ -40,6 +40,8 @@ def _max(x: np.ndarray):
 def error_signals(arrays: dict, K_minus: np.ndarray) -> dict[str, np.ndarray]:
     """Per-instant error norms: force [N], position [m], velocity and position estimation.
 
+    The position estimation error is ||q (-) q^|| [rad], from the log's ``q_tilde`` (the
+    manifold difference, wrapped for a continuous joint); a log without it gives q - q^.
     A pose task (m = 6) splits K- (X - X_d) into its position rows [m] and its
     orientation rows [rad] ("orientation").
     """
@@ -48,7 +50,7 @@ def error_signals(arrays: dict, K_minus: np.ndarray) -> dict[str, np.ndarray]:
         "force": _norms(arrays["F"] - arrays["F_d"]),
         "position": _norms(e_X[:, :3]),
         "velocity_estimation": _norms(arrays["v"] - arrays["v_hat"]),
-        "position_estimation": _norms(arrays["q"] - arrays["q_hat"]),
+        "position_estimation": _norms(arrays["q_tilde"] if "q_tilde" in arrays else arrays["q"] - arrays["q_hat"]),
     }
     if e_X.shape[1] == 6:
         out["orientation"] = _norms(e_X[:, 3:])

@@ -42,6 +42,7 @@ def plot_runs(runs: Sequence[tuple[str, dict]], K_minus: np.ndarray, path: str |
     for k, (label, a) in enumerate(runs):
         t = a["t"]
         style = dict(lw=1.0, zorder=2 + len(runs) - k)  # the first run on top
+        q_tilde = a["q_tilde"] if "q_tilde" in a else a["q"] - a["q_hat"]  # q (-) q^ [rad]
         for i, name in pos:
             ax[0].plot(t, a["X"][:, i], label=f"{label}: {name}" if len(pos) > 1 else label, **style)
             ax[2].plot(t, a["X"][:, i] - a["X_d"][:, i], label=f"{label}: {name}" if len(pos) > 1 else label, **style)
@@ -51,7 +52,7 @@ def plot_runs(runs: Sequence[tuple[str, dict]], K_minus: np.ndarray, path: str |
         for p, grp in enumerate(groups):
             for j in grp:
                 jl = f"{label}: joint {j + 1}" if len(grp) > 1 else label
-                ax[4 + p].plot(t, a["q"][:, j] - a["q_hat"][:, j], label=jl, **style)
+                ax[4 + p].plot(t, q_tilde[:, j], label=jl, **style)
                 ax[6 + p].plot(t, a["v"][:, j] - a["v_hat"][:, j], label=jl, **style)
     t0 = first["t"]
     for i, name in pos:

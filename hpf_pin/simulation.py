@@ -3,7 +3,9 @@
     plant --q, F_e--> observer --q, v^--> controller --tau--> plant (held for dt)
 
 Per period the nominal model is evaluated once at (q, v^), and the controller's
-kinematics (X, J, dJ) once.
+kinematics (X, J, dJ) once. The loop passes configurations q (nq,) on the joint manifold;
+the log holds one value per DOF: ``q`` and ``q_hat`` in the chart (a continuous joint's
+angle, :meth:`RobotModel.chart`), and ``q_tilde`` = q (-) q^, the manifold difference.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ __all__ = ["References", "Simulation", "SimulationResult", "LOG_KEYS"]
 
 #: Arrays of a run's log, with their units.
 LOG_KEYS = {
-    "t": "s", "q": "rad", "v": "rad/s", "q_hat": "rad", "v_hat": "rad/s", "tau": "N m",
+    "t": "s", "q": "rad", "v": "rad/s", "q_hat": "rad", "q_tilde": "rad", "v_hat": "rad/s", "tau": "N m",
     "tau_e": "N m", "tau_cmd": "N m", "X": "m", "X_d": "m", "F": "N", "F_d": "N", "F_e": "N",
     "s_hat": "rad/s", "manipulability": "-",
 }
@@ -38,7 +40,7 @@ LOG_KEYS = {
 class References:
     force: VectorTrajectory  # F_d(t), s components [N]
     position: VectorTrajectory  # X_d(t), m components [m]
-    posture: VectorTrajectory  # x_d(t), n components [rad]
+    posture: VectorTrajectory  # x_d(t), n components (one per DOF, in the chart) [rad]
 
     def __call__(self, t: float) -> Reference:
         F, dF, ddF = self.force(t)
@@ -120,9 +122,9 @@ class Simulation:
         duration = self.duration if duration is None else duration
         N = int(round(duration / self.dt))
         n, m, s = self.plant.robot.n, self.env.m, self.env.s
-        shapes = {"t": (), "q": (n,), "v": (n,), "q_hat": (n,), "v_hat": (n,), "tau": (n,), "tau_e": (n,),
-                  "tau_cmd": (n,), "X": (m,), "X_d": (m,), "F": (s,), "F_d": (s,), "F_e": (m,), "s_hat": (n,),
-                  "manipulability": ()}
+        shapes = {"t": (), "q": (n,), "v": (n,), "q_hat": (n,), "q_tilde": (n,), "v_hat": (n,), "tau": (n,),
+                  "tau_e": (n,), "tau_cmd": (n,), "X": (m,), "X_d": (m,), "F": (s,), "F_d": (s,), "F_e": (m,),
+                  "s_hat": (n,), "manipulability": ()}
         lim, clip = self.effort_limit, self.clip_torque
         with_dJ = bool(getattr(self.controller, "needs_jdot", True))  # dJ only for those that use it
         warned_singular = warned_limit = False
@@ -130,6 +132,7 @@ class Simulation:
         log = {k: np.full((N,) + sh, np.nan) for k, sh in shapes.items()}
         plant, obs, ctrl, env, refs = self.plant, self.observer, self.controller, self.env, self.refs
         nominal, kin = self.nominal, self.kinematics
+        chart, difference = plant.robot.chart, plant.robot.difference
         dt, vmax = self.dt, self.max_velocity
         clock = time.perf_counter
         t_plant = t_obs = t_ctrl = t_model = 0.0
@@ -163,9 +166,10 @@ class Simulation:
                 tau = np.clip(tau_cmd, -lim, lim) if (clip and hit) else tau_cmd
                 c3 = clock()
                 log["t"][k] = t
-                log["q"][k] = q
+                log["q"][k] = chart(q)
                 log["v"][k] = plant.v
-                log["q_hat"][k] = q_hat
+                log["q_hat"][k] = chart(q_hat)
+                log["q_tilde"][k] = difference(q_hat, q)  # q (-) q^
                 log["v_hat"][k] = v_hat
                 log["tau"][k] = tau
                 log["tau_cmd"][k] = tau_cmd
