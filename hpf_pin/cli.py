@@ -136,14 +136,15 @@ def inspect_model(cfg, stream=None) -> dict:
     models = build_models(cfg)
     robot, nominal = models.actual, models.nominal
     model = robot.model
-    q0 = as_vector(cfg.robot.q0, robot.n, "robot.q0")
+    q0 = robot.from_chart(as_vector(cfg.robot.q0, robot.n, "robot.q0"))
+    lower, upper = robot.position_limits()  # per DOF, in the chart
     P = lambda *a: print(*a, file=stream)  # noqa: E731
     P(f"robot {robot.name}: {cfg.urdf_path()}")
     P(f"  n = {robot.n} joints, task {robot.task} {list(robot.task_axes)} (m = {robot.m}), tool frame {robot.ee_frame!r}")
     P(f"  {'joint':<22} {'type':<22} {'lower':>8} {'upper':>8} {'effort':>8} {'mass':>8} {'nominal':>8}")
     for i in range(1, model.njoints):
         j = model.joints[i]
-        lo, hi = model.lowerPositionLimit[j.idx_q], model.upperPositionLimit[j.idx_q]
+        lo, hi = lower[j.idx_v], upper[j.idx_v]
         P(f"  {model.names[i]:<22} {j.shortname():<22} {lo:>8.3f} {hi:>8.3f} {model.effortLimit[j.idx_v]:>8.1f} "
           f"{model.inertias[i].mass:>8.3f} {nominal.model.inertias[i].mass:>8.3f}")
     P(f"  total mass {sum(model.inertias[i].mass for i in range(1, model.njoints)):.3f} kg "

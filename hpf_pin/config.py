@@ -112,11 +112,11 @@ class RobotConfig(Strict):
     name: Optional[str] = None  # example-robot-data robot, e.g. ur5, panda, z1
     ee_frame: str  # the tool frame
     joints: Optional[list[str]] = None  # actuated joints; default: every non-fixed joint
-    locked: dict[str, Num] = Field(default_factory=dict)  # values of the other joints [rad or m]
+    locked: dict[str, Num] = Field(default_factory=dict)  # values of the other joints [rad or m; angle if continuous]
     gravity: tuple[Num, Num, Num] = (0.0, 0.0, -9.81)  # [m/s^2]
     task: Literal["position", "pose"] = "position"
     task_axes: list[Literal["x", "y", "z"]] = ["x", "y", "z"]  # position task rows
-    q0: Vec  # [rad]
+    q0: Vec  # [rad or m] one per joint (a continuous joint's angle)
     v0: Optional[Vec] = None  # [rad/s]; default zero
 
     @model_validator(mode="after")
@@ -168,7 +168,7 @@ class PlantConfig(Strict):
 class TaskConfig(Strict):
     force: list[TrajectorySpec]  # F_d [N], one per force dimension s
     position: list[TrajectorySpec]  # X_d [m], one per task axis m
-    posture: Optional[list[TrajectorySpec]] = None  # x_d [rad], one per joint; default: hold q0
+    posture: Optional[list[TrajectorySpec]] = None  # x_d [rad], one per joint (angle if continuous); default: q0
 
     @model_validator(mode="before")
     @classmethod

@@ -86,8 +86,9 @@ class RBFConfig(Strict):
     """Layout of a network on the input (q, v) of 2n values.
 
     ``diagonal`` uses ``range`` for every input (the paper: 20 nodes, [-5, 5], width 0.5).
-    The other layouts normalise q over ``q_ranges`` (``limits`` = the URDF joint limits)
-    and v over ``v_range`` [rad/s], and take ``width`` in normalised units.
+    The other layouts normalise q over ``q_ranges`` (``limits`` = the URDF joint limits;
+    [-pi, pi], the range of its angle, for a continuous joint) and v over ``v_range``
+    [rad/s], and take ``width`` in normalised units. q is the chart: one value per DOF.
     """
 
     layout: Literal["diagonal", "ranges", "random", "grid"] = "diagonal"
@@ -101,7 +102,7 @@ class RBFConfig(Strict):
 
 
 def build_rbf(cfg: RBFConfig, lower: np.ndarray, upper: np.ndarray, field: str) -> RBFNetwork:
-    """The network for inputs (q, v) of an arm with joint limits [lower, upper] [rad]."""
+    """The network for inputs (q, v) of an arm with joint limits [lower, upper] (n,) [rad]."""
     n = len(lower)
     if cfg.layout == "diagonal":
         lo, hi = cfg.range
@@ -126,5 +127,7 @@ def build_rbf(cfg: RBFConfig, lower: np.ndarray, upper: np.ndarray, field: str) 
 
 
 def rbf_for(cfg: RBFConfig, robot, field: str) -> RBFNetwork:
-    """The network of ``cfg`` on the inputs (q, v) of ``robot`` (a RobotModel), within its joint limits."""
-    return build_rbf(cfg, robot.model.lowerPositionLimit, robot.model.upperPositionLimit, field)
+    """The network of ``cfg`` on the inputs (chart(q), v) of ``robot`` (a RobotModel), within
+    its joint limits in the chart (:meth:`RobotModel.position_limits`: [-pi, pi] for a
+    continuous joint)."""
+    return build_rbf(cfg, *robot.position_limits(), field)

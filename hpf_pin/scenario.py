@@ -3,6 +3,10 @@
 The plant gets the actual arm (the URDF as given); the observer and the controller get
 the nominal arm (the URDF with ``nominal`` applied). The controller's kinematics X, J
 come from the actual arm by default, as the paper assumes (ERRATA 12).
+
+Joint values in a config (``robot.q0``, ``observer.q_hat0``, ``task.posture``,
+``robot.locked``) are one per DOF, a continuous joint's angle [rad]; the configurations
+on the joint manifold come from :meth:`RobotModel.from_chart`.
 """
 
 from __future__ import annotations
@@ -71,7 +75,7 @@ def build_models(cfg: ScenarioConfig) -> Models:
     else:
         kin = nominal
     if rc.task == "pose":  # the rotation vector is measured from the actual tool's orientation at q0
-        q0 = as_vector(rc.q0, actual.n, "robot.q0")
+        q0 = actual.from_chart(as_vector(rc.q0, actual.n, "robot.q0"))
         R0 = actual.ee_placement(q0).rotation
         for r in {id(x): x for x in (actual, nominal, kin)}.values():
             r.set_orientation_reference(R0)
@@ -102,7 +106,8 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
         what = "robot.task: pose" if robot.task == "pose" else f"robot.task_axes: {list(robot.task_axes)}"
         raise ConfigError(f"{what} asks for m = {m} task dimensions of an arm with n = {n} joints; "
                           f"m must be at most n")
-    q0 = as_vector(cfg.robot.q0, n, "robot.q0")
+    theta0 = as_vector(cfg.robot.q0, n, "robot.q0")  # one value per DOF [rad or m]
+    q0 = robot.from_chart(theta0)  # the configuration (nq,)
     v0 = as_vector(0.0 if cfg.robot.v0 is None else cfg.robot.v0, n, "robot.v0")
     env = build_environment(cfg, m)
     pc = cfg.plant
@@ -113,7 +118,7 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
                   disturbance=disturbance, substeps=pc.substeps, integrator=pc.integrator)
     dt = float(cfg.simulation.dt)
     tc = cfg.task
-    posture = (VectorTrajectory([Constant(x) for x in q0]) if tc.posture is None
+    posture = (VectorTrajectory([Constant(x) for x in theta0]) if tc.posture is None
                else build_trajectory(tc.posture, n, "task.posture"))
     refs = References(force=build_trajectory(tc.force, env.s, "task.force"),
                       position=build_trajectory(tc.position, m, "task.position"),

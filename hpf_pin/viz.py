@@ -13,7 +13,9 @@ The scene, under the meshcat path ``/meshcat/hpf_pin``:
 
 The whole scene is turned so that -gravity points up in the viewer. Task coordinates
 (``robot.task_axes``) become world points; the coordinates the task does not name take
-the end effector's value at q0 (0 for the planar two-link arm).
+the end effector's value at q0 (0 for the planar two-link arm). Joint values come as
+the log holds them, one per DOF (a continuous joint's angle); the scene converts them
+to configurations with :meth:`JointManifold.from_chart`.
 
 meshcat is imported only inside the functions here, so a run without a viewer never
 loads it.
@@ -37,6 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ConfigError, ViewerError
+from .manifold import JointManifold
 from .robot import TASK_AXES
 
 __all__ = [
@@ -376,7 +379,8 @@ class Scene:
     """The arm, its contact surface, the force arrow and the paths, drawn in one viewer.
 
     ``desired`` holds points of the desired path in task coordinates (k, m) [m];
-    ``force_ref`` [N] is the force magnitude drawn as an arrow of 0.25 * reach.
+    ``force_ref`` [N] is the force magnitude drawn as an arrow of 0.25 * reach. Every q
+    here (``q0`` too) is one value per DOF, in the chart.
     """
 
     def __init__(self, viewer: Viewer, geometry: RobotGeometry, task_axes: Sequence[str],
@@ -392,9 +396,10 @@ class Scene:
         self.rows = np.array([TASK_AXES.index(a) for a in task_axes], dtype=int)
         model, self.fid = geometry.model, geometry.ee_frame_id
         self.model, self.data = model, model.createData()
+        self.manifold = JointManifold(model)
         q0 = np.asarray(q0, dtype=float)
-        if q0.shape != (model.nq,):
-            raise ViewerError(f"the viewer's model has {model.nq} joints, the run has {q0.size}")
+        if q0.shape != (model.nv,):
+            raise ViewerError(f"the viewer's model has {model.nv} joints, the run has {q0.size}")
         self.reach = _reach(model, self.fid)
         self.base = self.ee_position(q0)  # fills the task's missing coordinates
         self.R_up = _up_rotation(gravity)
@@ -412,7 +417,7 @@ class Scene:
         self.robot.initViewer(viewer=self.root)
         with _quiet_warnings():
             self.robot.loadViewerModel(rootNodeName="robot")
-        self.robot.display(q0)
+        self.robot.display(self.manifold.from_chart(q0))
 
         desired = np.asarray(desired, dtype=float).reshape(-1, len(self.rows))
         self.desired_world = self.to_world(desired[np.all(np.isfinite(desired), axis=1)])
@@ -484,8 +489,8 @@ class Scene:
         return P
 
     def ee_position(self, q: np.ndarray) -> np.ndarray:
-        """World position of the end-effector frame at q [m]."""
-        pin.forwardKinematics(self.model, self.data, q)
+        """World position of the end-effector frame at q (n,) [m]."""
+        pin.forwardKinematics(self.model, self.data, self.manifold.from_chart(q))
         return pin.updateFramePlacement(self.model, self.data, self.fid).translation.copy()
 
     def _line(self, name: str, points: np.ndarray, color: int):
@@ -549,8 +554,8 @@ class Scene:
 
     # ------------------------------------------------------------------ frames
     def draw(self, q: np.ndarray, F_e: np.ndarray, X_d: Optional[np.ndarray] = None) -> np.ndarray:
-        """Show the arm at q [rad] and the force F_e [N]; returns the tool's world position [m]."""
-        self.robot.display(q)
+        """Show the arm at q (n,) [rad] and the force F_e [N]; returns the tool's world position [m]."""
+        self.robot.display(self.manifold.from_chart(q))
         tip = pin.updateFramePlacement(self.model, self.data, self.fid).translation.copy()
         arrow = self._arrow(tip, F_e)
         force = self.root["force"]
@@ -585,13 +590,14 @@ class Scene:
             self._line("trace/0", points, _TRACE_COLOR)
 
     def animation(self, q: np.ndarray, F_e: np.ndarray, X_d: np.ndarray, fps: float):
-        """A meshcat Animation, one key per row of q (n-vectors) [rad], F_e [N], X_d [m]."""
+        """A meshcat Animation, one key per row of q (n-vectors, in the chart) [rad], F_e [N], X_d [m]."""
         import meshcat.animation
 
         anim = meshcat.animation.Animation(default_framerate=fps)
         vm, vd = self.geometry.visual_model, self.robot.visual_data
         names = [self.robot.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in vm.geometryObjects]
         X_d_world = self.to_world(X_d)
+        q = self.manifold.from_chart(q)  # (k, nq) configurations
         for i in range(len(q)):
             with anim.at_frame(self.root, i) as frame:
                 pin.forwardKinematics(self.model, self.data, q[i])
@@ -637,7 +643,7 @@ def build_scene(viewer: Viewer, cfg, desired: np.ndarray, force_ref: float) -> S
     axes = ["x", "y", "z"] if rc.task == "pose" else rc.task_axes
     env = build_environment(cfg, 6 if rc.task == "pose" else len(axes))
     k = len(axes)
-    q0 = as_vector(rc.q0, geometry.model.nq, "robot.q0")
+    q0 = as_vector(rc.q0, geometry.model.nv, "robot.q0")  # one value per DOF
     desired = np.asarray(desired, dtype=float)
     desired = desired.reshape(len(desired), -1)[:, :k] if desired.size else desired
     return Scene(viewer, geometry, axes, rc.gravity, env.X_e[:k], env.U_s[:k], q0, desired, force_ref)
