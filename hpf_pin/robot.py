@@ -353,7 +353,7 @@ def _check_serial_fixed_base(model: pin.Model) -> None:
     for i in range(1, model.njoints):
         jm = model.joints[i]
         kind = jm.shortname()
-        if kind == "JointModelFreeFlyer" or kind == "JointModelPlanar":
+        if kind in ("JointModelFreeFlyer", "JointModelPlanar") and model.parents[i] == 0:
             raise ModelError(
                 f"joint {model.names[i]!r} is a floating base ({kind}); only fixed-base arms are supported "
                 "(list a serial chain in robot.joints to lock the base)"
