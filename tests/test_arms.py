@@ -1,6 +1,8 @@
-"""Model properties and closed loops on several arms: the two-link, a UR5 and a Panda.
+"""Model properties and closed loops on several arms: the two-link, a UR5, a Panda and a Kinova.
 
 The arms' URDFs are example-robot-data's, found through the installed distribution.
+Finite differences move q on the joint manifold (``RobotModel.integrate``): the Kinova
+has continuous joints.
 """
 
 from __future__ import annotations
@@ -32,11 +34,13 @@ def _robot(name: str, task: str = "position") -> RobotModel:
         return RobotModel.from_urdf(find_robot("ur5"), "tool0", task=task)
     if name == "panda":
         return RobotModel.from_urdf(find_robot("panda"), "panda_hand_tcp", joints=PANDA_JOINTS, task=task)
+    if name == "kinova":
+        return RobotModel.from_urdf(find_robot("kinova"), "j2s6s200_end_effector", task=task)
     raise ValueError(name)
 
 
 ROBOTS = [("two_link", "position"), ("ur5", "position"), ("ur5", "pose"), ("panda", "position"),
-          ("panda", "pose")]
+          ("panda", "pose"), ("kinova", "position")]
 
 
 @pytest.fixture(scope="module", params=ROBOTS, ids=lambda p: f"{p[0]}-{p[1]}")
@@ -48,10 +52,11 @@ def arm(request):
 
 
 def _samples(robot, k=6, seed=0):
+    """(q (nq,), v (n,)) pairs, q from random joint values within the limits (at most +-2.5)."""
     rng = np.random.default_rng(seed)
-    lo = np.maximum(robot.model.lowerPositionLimit, -2.5)
-    hi = np.minimum(robot.model.upperPositionLimit, 2.5)
-    return [(rng.uniform(lo, hi), rng.uniform(-1.5, 1.5, robot.n)) for _ in range(k)]
+    lo, hi = robot.position_limits()
+    lo, hi = np.maximum(lo, -2.5), np.minimum(hi, 2.5)
+    return [(robot.from_chart(rng.uniform(lo, hi)), rng.uniform(-1.5, 1.5, robot.n)) for _ in range(k)]
 
 
 def test_inverse_dynamics_matches_rnea(arm):
@@ -65,7 +70,7 @@ def test_inverse_dynamics_matches_rnea(arm):
 def test_mdot_minus_2c_is_skew(arm):
     eps = 1e-6
     for q, v in _samples(arm):
-        dM = (arm.mass_matrix(q + eps * v) - arm.mass_matrix(q - eps * v)) / (2 * eps)
+        dM = (arm.mass_matrix(arm.integrate(q, eps * v)) - arm.mass_matrix(arm.integrate(q, -eps * v))) / (2 * eps)
         S = dM - 2 * arm.coriolis_matrix(q, v)
         assert np.allclose(S, -S.T, atol=1e-5)
 
@@ -75,16 +80,17 @@ def test_task_jacobian_and_derivative_by_finite_differences(arm):
     for q, v in _samples(arm):
         X, J, dJ = arm.kinematics(q, v)
         assert J.shape == (arm.m, arm.n)
-        J_fd = np.column_stack([(arm.ee_position(q + eps * e) - arm.ee_position(q - eps * e)) / (2 * eps)
-                                for e in np.eye(arm.n)])
+        J_fd = np.column_stack([(arm.ee_position(arm.integrate(q, eps * e))
+                                 - arm.ee_position(arm.integrate(q, -eps * e))) / (2 * eps) for e in np.eye(arm.n)])
         assert np.allclose(J, J_fd, atol=1e-6)
-        dJ_fd = (arm.jacobian(q + eps * v) - arm.jacobian(q - eps * v)) / (2 * eps)
+        dJ_fd = (arm.jacobian(arm.integrate(q, eps * v)) - arm.jacobian(arm.integrate(q, -eps * v))) / (2 * eps)
         assert np.allclose(dJ, dJ_fd, atol=1e-4)
-        # independently of any Jacobian code: along q(t) = q + v t + a t^2 / 2,
+        # independently of any Jacobian code: along q(t) = q (+) (v t + a t^2 / 2),
         # d2X/dt2 = J a + dJ v, with d2X/dt2 from second differences of X = L(q)
+        # (every joint's chart value moves by v t + a t^2 / 2, continuous ones too)
         a = np.random.default_rng(2).normal(size=arm.n)
         h = 1e-4
-        Xs = [arm.ee_position(q + v * s + 0.5 * a * s * s) for s in (-h, 0.0, h)]
+        Xs = [arm.ee_position(arm.integrate(q, v * s + 0.5 * a * s * s)) for s in (-h, 0.0, h)]
         ddX = (Xs[0] - 2 * Xs[1] + Xs[2]) / (h * h)
         assert np.allclose(ddX, J @ a + dJ @ v, atol=2e-4)
 
@@ -109,7 +115,7 @@ def test_pose_task_orientation_is_the_so3_log():
     assert np.allclose(robot.ee_position(q)[3:], 0, atol=1e-12)
     dq = np.zeros(6)
     dq[5] = 0.1  # wrist 3 turns about the tool's own axis
-    r = robot.ee_position(q + dq)[3:]
+    r = robot.ee_position(robot.integrate(q, dq))[3:]
     assert np.linalg.norm(r) == pytest.approx(0.1, rel=1e-9)
     J6 = pin.computeFrameJacobian(robot.model, robot.model.createData(), q, robot.ee_frame_id,
                                   pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
@@ -255,7 +261,7 @@ def test_redundant_sliding_variable_is_eq40_with_its_null_space_term(K_np):
     env, c = sim.env, sim.controller
     E_F = env.K @ terms.J @ v - ref.dF_d + c.K_fp * (F - ref.F_d)
     E_X = terms.J @ v - ref.dX_d + c.K_pp * (terms.X - ref.X_d)
-    null = sl.Jm @ (v - ref.dx_d + K_np * (q - ref.x_d))
+    null = sl.Jm @ (v - ref.dx_d + K_np * sim.nominal.difference(sim.nominal.from_chart(ref.x_d), q))
     assert np.linalg.norm(null) > 1e-3  # the null-space branch is exercised
     np.testing.assert_allclose(sl.s_hat, sl.Jp @ (env.K_plus @ E_F + env.K_minus @ E_X) + null, atol=1e-9)
     np.testing.assert_allclose(terms.J @ sl.Jm, 0.0, atol=1e-9)

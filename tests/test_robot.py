@@ -45,7 +45,8 @@ def test_mass_matrix_symmetric_positive_definite(two_link):
 def test_mdot_minus_2c_is_skew(two_link):
     eps = 1e-6
     for q, v in SAMPLES:
-        dM = (two_link.mass_matrix(q + eps * v) - two_link.mass_matrix(q - eps * v)) / (2 * eps)
+        dM = (two_link.mass_matrix(two_link.integrate(q, eps * v))
+              - two_link.mass_matrix(two_link.integrate(q, -eps * v))) / (2 * eps)
         S = dM - 2 * two_link.coriolis_matrix(q, v)
         assert np.allclose(S, -S.T, atol=1e-6)
 
@@ -53,10 +54,12 @@ def test_mdot_minus_2c_is_skew(two_link):
 def test_jacobian_and_derivative_by_finite_differences(two_link):
     eps = 1e-6
     for q, v in SAMPLES:
-        J_fd = np.column_stack([(two_link.ee_position(q + eps * e) - two_link.ee_position(q - eps * e)) / (2 * eps)
+        J_fd = np.column_stack([(two_link.ee_position(two_link.integrate(q, eps * e))
+                                 - two_link.ee_position(two_link.integrate(q, -eps * e))) / (2 * eps)
                                 for e in np.eye(2)])
         assert np.allclose(two_link.jacobian(q), J_fd, atol=1e-7)
-        dJ_fd = (two_link.jacobian(q + eps * v) - two_link.jacobian(q - eps * v)) / (2 * eps)
+        dJ_fd = (two_link.jacobian(two_link.integrate(q, eps * v)) - two_link.jacobian(two_link.integrate(q, -eps * v)))
+        dJ_fd = dJ_fd / (2 * eps)
         assert np.allclose(two_link.jacobian_dot(q, v), dJ_fd, atol=1e-6)
 
 

@@ -149,6 +149,29 @@ def test_replay_in_a_server_carries_an_animation(chromium, server, tmp_path):
     assert_drawn(shot, empty)
 
 
+def test_replay_of_continuous_joints_converts_the_logged_chart(server, tmp_path):
+    """Kinova's logged q has one angle per DOF; the scene shows the arm where the log says."""
+    from hpf_pin.cli import save_run
+    from hpf_pin.config import parse_config
+
+    from .test_manifold import kinova_config
+
+    cfg = parse_config(kinova_config(0.05))
+    out = tmp_path / "kinova"
+    save_run(build_scenario(cfg).run(), cfg, out, figure=False)
+    v = viz.open_viewer(server.zmq_url)
+    try:
+        scene = viz.replay(v, out, fps=200)
+        with np.load(out / "log.npz") as log:
+            q, X, F_e = log["q"], log["X"], log["F_e"]
+        assert q.shape == (50, 6) and scene.model.nq == 9
+        for k in (0, 25, 49):
+            assert np.allclose(scene.ee_position(q[k]), X[k], atol=1e-9)
+            assert np.allclose(scene.draw(q[k], F_e[k]), X[k], atol=1e-9)
+    finally:
+        v.close()
+
+
 def _strip_visuals(tmp_path: Path) -> Path:
     xml = re.sub(r"<visual>.*?</visual>", "", TWO_LINK.read_text(), flags=re.S)
     assert "<visual>" not in xml
