@@ -36,18 +36,18 @@ class JointManifold:
         self.model = model
         self.nq, self.nv = model.nq, model.nv
         self.flat = model.nq == model.nv  # every coordinate is its own chart: + and -
-        lin_q, lin_v, cont_q, cont_v = [], [], [], []
+        first = np.zeros(self.nv, dtype=int)  # per DOF: its joint's first coordinate (cos if continuous)
+        self.continuous = np.zeros(self.nv, dtype=bool)  # per DOF: a continuous joint's angle
         for i in range(1, model.njoints):
             jm = model.joints[i]
             if jm.nv != 1 or jm.nq not in (1, 2):
                 raise ModelError(f"joint {model.names[i]!r} ({jm.shortname()}) has nq={jm.nq}, nv={jm.nv}; "
                                  "only 1-DOF joints have a chart here")
-            (cont_q if jm.nq == 2 else lin_q).append(jm.idx_q)
-            (cont_v if jm.nq == 2 else lin_v).append(jm.idx_v)
-        self._lin_q, self._lin_v = np.array(lin_q, dtype=int), np.array(lin_v, dtype=int)
-        self._cont_q, self._cont_v = np.array(cont_q, dtype=int), np.array(cont_v, dtype=int)
-        self.continuous = np.zeros(self.nv, dtype=bool)  # per DOF: a continuous joint's angle
-        self.continuous[self._cont_v] = True
+            first[jm.idx_v] = jm.idx_q
+            self.continuous[jm.idx_v] = is_continuous(jm)
+        self._first = first
+        self._cont_v = np.flatnonzero(self.continuous)
+        self._cos, self._sin = first[self._cont_v], first[self._cont_v] + 1  # coordinates of (cos, sin)
 
     # ------------------------------------------------------------ the chart
     def chart(self, q: np.ndarray) -> np.ndarray:
@@ -60,9 +60,8 @@ class JointManifold:
             raise DimensionError(f"expected {self.nq} configuration coordinates, got shape {q.shape}")
         if self.flat:
             return q
-        theta = np.empty(q.shape[:-1] + (self.nv,))
-        theta[..., self._lin_v] = q[..., self._lin_q]
-        theta[..., self._cont_v] = np.arctan2(q[..., self._cont_q + 1], q[..., self._cont_q])
+        theta = q[..., self._first]
+        theta[..., self._cont_v] = np.arctan2(q[..., self._sin], q[..., self._cos])
         return theta
 
     def from_chart(self, theta: np.ndarray) -> np.ndarray:
@@ -76,19 +75,18 @@ class JointManifold:
         if self.flat:
             return theta
         q = np.empty(theta.shape[:-1] + (self.nq,))
-        q[..., self._lin_q] = theta[..., self._lin_v]
+        q[..., self._first] = theta
         a = theta[..., self._cont_v]
-        q[..., self._cont_q] = np.cos(a)
-        q[..., self._cont_q + 1] = np.sin(a)
+        q[..., self._cos] = np.cos(a)
+        q[..., self._sin] = np.sin(a)
         return q
 
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) (n,) in the chart [rad or m]; a continuous joint's are [-pi, pi],
         the chart's range (Pinocchio's limits on its cos and sin are no angle limits)."""
-        lo, hi = np.empty(self.nv), np.empty(self.nv)
-        lo[self._lin_v] = self.model.lowerPositionLimit[self._lin_q]
-        hi[self._lin_v] = self.model.upperPositionLimit[self._lin_q]
-        lo[self._cont_v], hi[self._cont_v] = -np.pi, np.pi
+        lo = np.array(self.model.lowerPositionLimit, dtype=float)[self._first]
+        hi = np.array(self.model.upperPositionLimit, dtype=float)[self._first]
+        lo[self._cont_v], hi[self._cont_v] = -np.pi, np.pi  # the chart's range
         return lo, hi
 
     # ------------------------------------------------------- the manifold
@@ -99,7 +97,7 @@ class JointManifold:
         return pin.integrate(self.model, q, dq)
 
     def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-        """q1 (-) q0 (n,): the velocity step from q0 to q1; wrapped to (-pi, pi] for a continuous joint."""
+        """q1 (-) q0 (n,): the velocity step from q0 to q1; in [-pi, pi] for a continuous joint."""
         if self.flat:
             return q1 - q0
         return pin.difference(self.model, q0, q1)
