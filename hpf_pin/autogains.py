@@ -97,18 +97,13 @@ def _is_auto(x) -> bool:
 
 
 def _rbf_ranges(robot, q0: np.ndarray) -> tuple[list, list]:
-    lo, hi = (np.asarray(x, dtype=float) for x in _position_limits(robot))
-    lo = np.maximum(lo, q0 - np.pi)
-    hi = np.minimum(hi, q0 + np.pi)
+    lo, hi = (np.asarray(x, dtype=float) for x in robot.position_limits())
+    theta0 = robot.chart(q0)
+    lo = np.maximum(lo, theta0 - np.pi)
+    hi = np.minimum(hi, theta0 + np.pi)
     v = np.asarray(robot.model.velocityLimit, dtype=float)
     v = np.where((v > 0) & np.isfinite(v), v, 2.0)
     return [[float(a), float(b)] for a, b in zip(lo, hi)], [[float(-x), float(x)] for x in v]
-
-
-def _position_limits(robot):
-    if hasattr(robot, "position_limits"):
-        return robot.position_limits()
-    return robot.model.lowerPositionLimit, robot.model.upperPositionLimit
 
 
 def _fill_rbf(rbf: dict, robot, q0) -> dict:

@@ -13,7 +13,7 @@ __all__ = ["inspect_scenario"]
 
 def _joint_rows(robot, nominal) -> list[dict]:
     model = robot.model
-    lo, hi = _limits(robot)
+    lo, hi = robot.position_limits()  # per DOF, in the chart
     rows = []
     for k, i in enumerate(range(1, model.njoints)):
         j = model.joints[i]
@@ -21,12 +21,6 @@ def _joint_rows(robot, nominal) -> list[dict]:
                      "effort": float(model.effortLimit[j.idx_v]), "velocity": float(model.velocityLimit[j.idx_v]),
                      "mass": float(model.inertias[i].mass), "nominal_mass": float(nominal.model.inertias[i].mass)})
     return rows
-
-
-def _limits(robot):
-    if hasattr(robot, "position_limits"):
-        return robot.position_limits()
-    return robot.model.lowerPositionLimit, robot.model.upperPositionLimit
 
 
 def _gains(cfg) -> dict:
