@@ -5,6 +5,7 @@
     hpf-pin inspect [CONFIG]
     hpf-pin view DIR [--html FILE] [--zmq-url URL] [--fps N]
     hpf-pin serve
+    hpf-pin init ROBOT [--ee FRAME] [--target-force N] [--out FILE] [--overwrite]
 
 Errors become one line on stderr and a non-zero exit (2 for bad input, 1 for a run
 that diverged); whatever was computed before is written first.
@@ -220,6 +221,22 @@ def _cmd_serve(args) -> int:
     return serve(["--host", args.host])
 
 
+def _cmd_init(args) -> int:
+    from .init import scenario_for, write_config
+
+    result = scenario_for(args.robot, ee=args.ee, target_force=args.target_force)
+    out = Path(args.out) if args.out else Path(f"{result.name}.yaml")
+    write_config(result, out, overwrite=args.overwrite)
+    locked = ", ".join(f"{k} = {v:g}" for k, v in result.locked.items()) or "none"
+    print(f"wrote {out}: {result.data['description']}")
+    print(f"  tool frame {result.ee_frame}; {len(result.joints)} joints {', '.join(result.joints)}; locked: {locked}")
+    print(f"  q0 = {list(result.q0)} (manipulability {result.manipulability:.3g})")
+    print(f"  task axes {list(result.task_axes)}; plane normal {result.normal_axis}; F_d = {result.F_d:g} N "
+          f"(the arm holds {result.F_hold:.4g} N there at q0)")
+    # The stability check of the written config (with its `auto` gains) is printed here.
+    return 0
+
+
 def _positive(text: str) -> float:
     try:
         x = float(text)
@@ -271,6 +288,15 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("config", nargs="?", help="scenario YAML (default: the paper preset)")
     i.set_defaults(func=_cmd_inspect)
 
+    n = sub.add_parser("init", help="write a commented scenario config for a fixed-base serial arm (gains `auto`)")
+    n.add_argument("robot", help="an example-robot-data name (ur5, panda, xarm7, ...) or a URDF path")
+    n.add_argument("--ee", metavar="FRAME", help="the tool frame (default: a tool frame the URDF names, "
+                                                 "else the end of the chain)")
+    n.add_argument("--target-force", type=float, metavar="N",
+                   help="force target [N] (default: 0.3 x what the arm can hold along the plane normal at q0)")
+    n.add_argument("--out", metavar="FILE", help="config file to write (default: ./<name>.yaml)")
+    n.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")
+    n.set_defaults(func=_cmd_init)
 
     v = sub.add_parser("view", help="replay a saved run (DIR/log.npz, DIR/config.yaml) in a meshcat viewer")
     v.add_argument("dir", help="output folder of `hpf-pin run`")
