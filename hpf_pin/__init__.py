@@ -11,6 +11,7 @@ from .config import ScenarioConfig, load_config, parse_config, preset_path
 from .controllers import CONTROLLERS, Controller, Reference
 from .environment import ContactEnvironment
 from .errors import ConfigError, DivergenceError, FrameNotFound, HpfPinError, ModelError
+from .init import InitResult, scenario_for, write_config
 from .metrics import compute_metrics
 from .observers import OBSERVERS, Observer
 from .plant import Plant
@@ -30,6 +31,7 @@ __all__ = [
     "DivergenceError",
     "FrameNotFound",
     "HpfPinError",
+    "InitResult",
     "ModelError",
     "ModelTerms",
     "Observer",
@@ -45,4 +47,6 @@ __all__ = [
     "load_config",
     "parse_config",
     "preset_path",
+    "scenario_for",
+    "write_config",
 ]

@@ -7,8 +7,9 @@ From a URDF (or an example-robot-data name) :func:`scenario_for` picks
 - an initial configuration q0 away from the joint limits and from singularities, with
   the tool above the base at a moderate reach, that leaves room in the effort limits;
 - the task axes the arm can move along (the range of its position Jacobian at q0);
-- a plane 1 cm from the tool along the direction the arm can press hardest in, and a
-  force target it can hold there with margin;
+- a plane 1 cm from the tool: a table below it when the arm can press down strongly,
+  else a wall across the horizontal axis it can push hardest along; and a force target
+  it can hold there with margin;
 
 and makes the scenario as hard as the shipped presets: nominal masses +-20 %, centres of
 mass shifted, viscous friction and a disturbance of the paper's form. The observer's and
@@ -22,9 +23,9 @@ import math
 import os
 import re
 import textwrap
-from functools import partial
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Optional
 
@@ -151,7 +152,8 @@ def tool_frame_at(model: pin.Model, end: int) -> tuple[str, str]:
             return best.name, f"the URDF's tool frame ('{like}') at the end of the chain, fixed to {model.names[end]}"
     bodies = [f for f in cands if f.type == pin.FrameType.BODY] or cands
     if bodies:
-        return bodies[-1].name, f"the last body of the chain (fixed to {model.names[end]}); the URDF names no tool frame"
+        return bodies[-1].name, (f"the last body of the chain (fixed to {model.names[end]}); "
+                                 "the URDF names no tool frame")
     if count[model.names[end]] == 1:
         return model.names[end], f"the last joint of the chain; the URDF names no frame after {model.names[end]}"
     raise ConfigError(f"robot.ee_frame (--ee): no frame with a unique name is fixed to {model.names[end]!r}; "
@@ -162,7 +164,8 @@ def choose_tool_frame(model: pin.Model, ee: Optional[str]) -> tuple[str, str]:
     """(tool frame name, why it was chosen): ``ee`` if given, else a named tool frame at the arm's end."""
     if ee is not None:
         if not model.existFrame(ee):
-            raise ConfigError(f'--ee: frame "{ee}" is not a frame of the URDF; frames: {[f.name for f in model.frames]}')
+            frames = [f.name for f in model.frames]
+            raise ConfigError(f'--ee: frame "{ee}" is not a frame of the URDF; frames: {frames}')
         shared = [f for f in model.frames if f.name == ee]
         if len(shared) > 1:
             raise ConfigError(f'--ee: {len(shared)} frames of the URDF are named "{ee}" (a link and its joint); '
