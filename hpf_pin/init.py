@@ -150,10 +150,12 @@ def tool_frame_at(model: pin.Model, end: int) -> tuple[str, str]:
             best = next((f for f in hits if f.type == pin.FrameType.BODY), hits[0])
             like = re.sub(r"_(?=[0-9])", "", "_".join(pattern))
             return best.name, f"the URDF's tool frame ('{like}') at the end of the chain, fixed to {model.names[end]}"
+    shared = sorted({f.name for f in model.frames if f.parentJoint == end and count[f.name] > 1})
+    note = f" ({', '.join(shared)} names two frames, so it cannot be looked up)" if shared else ""
     bodies = [f for f in cands if f.type == pin.FrameType.BODY] or cands
     if bodies:
         return bodies[-1].name, (f"the last body of the chain (fixed to {model.names[end]}); "
-                                 "the URDF names no tool frame")
+                                 f"the URDF names no tool frame{note}")
     if count[model.names[end]] == 1:
         return model.names[end], f"the last joint of the chain; the URDF names no frame after {model.names[end]}"
     raise ConfigError(f"robot.ee_frame (--ee): no frame with a unique name is fixed to {model.names[end]!r}; "
