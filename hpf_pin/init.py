@@ -7,7 +7,7 @@ From a URDF (or an example-robot-data name) :func:`scenario_for` picks
 - an initial configuration q0 away from the joint limits and from singularities, with
   the tool above the base at a moderate reach, that leaves room in the effort limits;
 - the task axes the arm can move along (the range of its position Jacobian at q0);
-- a plane 1 cm from the tool: a table below it when the arm can press down strongly,
+- a plane 5 mm from the tool: a table below it when the arm can press down strongly,
   else a wall across the horizontal axis it can push hardest along; and a force target
   it can hold there with margin;
 
@@ -24,7 +24,7 @@ import os
 import re
 import textwrap
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 from pathlib import Path
 from typing import Optional
@@ -39,7 +39,7 @@ __all__ = ["InitResult", "scenario_for", "write_config", "q_from_angles", "angle
 
 GRAVITY = (0.0, 0.0, -9.81)  # [m/s^2] world gravity of the generated scenario
 MARGIN = 0.2  # q0 stays in the middle 60 % of each finite joint range
-GAP = 0.01  # [m] distance of the plane from the tool at q0
+GAP = 0.005  # [m] distance of the plane from the tool at q0
 STIFFNESS = 1.0e4  # [N/m]
 RADIUS = 0.02  # [m] circle radius (sine amplitude for a planar arm)
 FREQUENCY = 0.2  # [Hz]
@@ -48,6 +48,8 @@ FORCE_SHARE = 0.3  # F_d = 0.3 F_hold ...
 FORCE_MIN_SHARE = 0.1  # ... and at least 0.1 F_hold
 TORQUE_BUDGET = 0.5  # |J^T d| F_d + |G| + disturbance below 50 % of each effort limit
 DISTURBANCE_SHARE = 0.03  # disturbance amplitude: 3 % of the effort limit
+IDLE_SHARE = 0.05  # a joint whose position-Jacobian column at q0 is below 5 % of the largest is locked
+FRICTION_RATE = 20.0  # [1/s] viscous friction at most this times M_jj(q0) (and effort / 30)
 DOWN_SHARE = 0.25  # push down when the arm holds there at least this share of its best axis' force
 SAMPLES = 3000  # random candidates of the q0 search
 REFINE = 400  # local steps after it
@@ -230,7 +232,11 @@ def reduced_model(model: pin.Model, lock_ids: list[int], locked: dict[str, float
     else:
         q_ref = pin.neutral(model)
         for name, value in locked.items():
-            q_ref[model.joints[model.getJointId(name)].idx_q] = value
+            jm = model.joints[model.getJointId(name)]
+            if _is_continuous(jm):  # an angle [rad] -> (cos, sin)
+                q_ref[jm.idx_q:jm.idx_q + 2] = (math.cos(value), math.sin(value))
+            else:
+                q_ref[jm.idx_q] = value
         try:
             out = pin.buildReducedModel(model, lock_ids, q_ref)
         except (ValueError, RuntimeError) as exc:  # e.g. a joint named like a link
@@ -456,6 +462,31 @@ def search_q0(arm: _Arm, samples: int = SAMPLES, refine: int = REFINE, seed: int
     return _Search(pose, rank, _features(arm, pose, rank)["w"], level, samples + refine, vertical)
 
 
+def lock_idle(full: pin.Model, arm: "_Arm", found: "_Search", chain: list[int], locked: dict[str, float],
+              lock_ids: list[int], tool: str, field_name: str):
+    """Lock the chain joints that do not move the tool point at q0 (a position task cannot use them).
+
+    Their position-Jacobian column is below IDLE_SHARE of the largest (a last joint whose axis
+    runs through the tool point, say): only the null-space term would hold them, and they are
+    usually the lightest joints of the arm. Returns (arm, search, chain, lock_ids, idle names).
+    """
+    col = np.linalg.norm(found.pose.J, axis=0)
+    idle = [k for k in range(arm.n) if col[k] < IDLE_SHARE * col.max()]
+    if not idle or len(idle) == arm.n:
+        return arm, found, chain, lock_ids, []
+    idle_ids = [chain[k] for k in idle]
+    for k, jid in zip(idle, idle_ids):
+        locked[full.names[jid]] = round(float(found.pose.angles[k]), 4) + 0.0
+    chain = [j for j in chain if j not in idle_ids]
+    lock_ids = sorted(lock_ids + idle_ids)
+    arm = _Arm(reduced_model(full, lock_ids, locked, field_name), tool)
+    keep = [k for k in range(len(found.pose.angles)) if k not in idle]
+    pose = arm.pose(found.pose.angles[keep])
+    rank = int(np.sum(np.linalg.svd(pose.J, compute_uv=False) > 1e-4 * arm.reach))
+    found = replace(found, pose=pose, rank=rank, w=_features(arm, pose, rank)["w"])
+    return arm, found, chain, lock_ids, [full.names[j] for j in idle_ids]
+
+
 # ------------------------------------------------------------------ axes, plane, force
 def task_axes_at(J: np.ndarray) -> tuple[tuple[str, ...], np.ndarray]:
     """(world axes the tool can move along, singular values of J [m/rad]).
@@ -572,10 +603,13 @@ def nominal_section(links: list[str]) -> dict:
     return out
 
 
-def plant_section(effort: np.ndarray, given: np.ndarray, G: np.ndarray) -> tuple[dict, np.ndarray]:
-    """(plant config, disturbance amplitudes A [N m]): viscous effort/30 in [0.05, 5] N m s/rad,
+def plant_section(effort: np.ndarray, given: np.ndarray, G: np.ndarray,
+                  M_diag: np.ndarray) -> tuple[dict, np.ndarray]:
+    """(plant config, disturbance amplitudes A [N m]): viscous effort/30 in [0.05, 5] N m s/rad, but at
+    most FRICTION_RATE M_jj(q0) (a light joint gets light friction: its rate b/M stays at 20 1/s or below);
     the paper's -A cos(5t), A sin(5t), ... with A = 3 % of the effort limit (of |G(q0)| without one)."""
-    viscous = [round_sig(float(np.clip(e / 30.0, 0.05, 5.0))) for e in effort]
+    viscous = [round_sig(float(min(np.clip(e / 30.0, 0.05, 5.0), FRICTION_RATE * m)))
+               for e, m in zip(effort, M_diag)]
     A = np.array([round_sig(DISTURBANCE_SHARE * float(e if g else abs(t))) for e, g, t in zip(effort, given, G)])
     dist = []
     for j, a in enumerate(A):
@@ -732,12 +766,14 @@ def _choose(robot: str, ee: Optional[str], target_force: Optional[float]) -> dic
     chain, locked, lock_ids = split_chain(full, tool, field_name)
     arm = _Arm(reduced_model(full, lock_ids, locked, field_name), tool)
     found = search_q0(arm, field_name=field_name)
+    arm, found, chain, lock_ids, idle = lock_idle(full, arm, found, chain, locked, lock_ids, tool, field_name)
     pose = found.pose
     axes, s = task_axes_at(pose.J)
     normal_axis, F_axes = choose_normal(arm, pose, axes)
     d = _signed_unit(normal_axis)
     effort = arm.effort(pose.G)
-    plant, A = plant_section(effort, arm.effort_given, pose.G)
+    M_diag = np.diag(pin.crba(arm.model, arm.data, q_from_angles(arm.model, pose.angles)))
+    plant, A = plant_section(effort, arm.effort_given, pose.G, M_diag)
     F_hold = F_axes[normal_axis[1]]
     F_d, force_why = force_target(F_hold, pose.J.T @ d, pose.G, effort, A, target_force)
     rows = ["xyz".index(a) for a in axes]
@@ -748,7 +784,7 @@ def _choose(robot: str, ee: Optional[str], target_force: Optional[float]) -> dic
     return dict(
         robot=robot, urdf=urdf, source=source, field=field_name, label=label, where=where,
         full=full, xml=xml, tool=tool, ee_reason=ee_reason, chain=chain, locked=locked, lock_ids=lock_ids,
-        arm=arm, found=found, pose=pose, axes=axes, s=s, normal_axis=normal_axis, F_axes=F_axes,
+        arm=arm, found=found, pose=pose, idle=idle, axes=axes, s=s, normal_axis=normal_axis, F_axes=F_axes,
         effort=effort, plant=plant, A=A, F_hold=F_hold, F_d=F_d, force_why=force_why, X0=X0, normal=normal,
         point=point, manipulability=float(np.sqrt(max(np.linalg.det(J_task @ J_task.T), 0.0))),
         torque_ratio=float(np.max((np.abs(pose.J.T @ d) * F_d + np.abs(pose.G)) / effort)),
@@ -834,7 +870,10 @@ def _robot_comments(f: dict) -> dict:
         "robot.urdf": "the URDF (a relative path is relative to this file)",
         "robot.ee_frame": f["ee_reason"],
         "robot.joints": "the chain from the base to the tool frame",
-        "robot.locked": "off the chain (gripper, fingers, other branches): held inside their limits [rad or m]",
+        "robot.locked": ("off the chain (gripper, fingers, other branches): held inside their limits [rad or m]"
+                         + (f"; {', '.join(f['idle'])}: on the chain but not moving the tool point at q0 (Jacobian "
+                            f"column below {IDLE_SHARE:.0%} of the largest), so a position task cannot use "
+                            "them: held at q0" if f["idle"] else "")),
         "robot.gravity": "[m/s^2]",
         "robot.task_axes": (f"m = {m}: the position Jacobian at q0 has rank {m} (singular values "
                             f"{_g3(s[:m])} m/rad)" + (f"; the arm cannot move along {missing}" if m < 3 else "")),
@@ -854,10 +893,10 @@ def _surface_comment(f: dict) -> str:
     F = f["F_axes"]
     if f["normal_axis"] == "-z":
         best = max(F, key=F.get)
-        return (f"a table {GAP * 100:g} cm below the tool at q0: pushing down it holds {_n(F['z'])} N, at "
+        return (f"a table {GAP * 1e3:g} mm below the tool at q0: pushing down it holds {_n(F['z'])} N, at "
                 f"least {DOWN_SHARE:.0%} of what it holds along its best axis ({_n(F[best])} N along {best})")
     down = f"; down only {_n(F['z'])} N" if "z" in F else ""
-    return (f"a wall {GAP * 100:g} cm from the tool at q0, across the horizontal axis it can push hardest "
+    return (f"a wall {GAP * 1e3:g} mm from the tool at q0, across the horizontal axis it can push hardest "
             f"along, away from the base ({_n(F[f['normal_axis'][1]])} N{down})")
 
 
@@ -878,7 +917,7 @@ def _comments(f: dict, data: dict) -> tuple[list[str], dict]:
         "nominal": "masses +-20 % alternating on every link with mass that the chain moves; every centre of "
                    "mass shifted 1 cm along x of its link frame",
         "environment": _surface_comment(f),
-        "environment.point": "[m] the tool at q0, plus 1 cm along the normal",
+        "environment.point": f"[m] the tool at q0, plus {GAP * 1e3:g} mm along the normal",
         "environment.normal": f"the tool pushes {push}; it can hold, along each axis at q0: {holds}",
         "environment.stiffness": "[N/m]",
         "plant:before": (

@@ -186,7 +186,11 @@ class _Loop:
         window = max(1, int(round(0.05 / s.dt)))
         last_good = self.get()
         for k in range(steps):
-            self.period()
+            try:
+                self.period()
+            except (np.linalg.LinAlgError, FloatingPointError):
+                self.set(last_good)
+                return False, k * s.dt
             if not np.abs(s.plant.v).max() <= s.max_velocity:  # also catches NaN
                 self.set(last_good)  # linearise where it was still finite
                 return False, k * s.dt
@@ -198,7 +202,11 @@ class _Loop:
         """Newton's method on Phi(z) = z from the current state; True if it converged."""
         for _ in range(iterations):
             z = self.get()
-            r = self.minus(self.step_map(z), z)
+            try:
+                r = self.minus(self.step_map(z), z)
+            except (np.linalg.LinAlgError, FloatingPointError):
+                self.set(z)
+                return False
             if not np.all(np.isfinite(r)):
                 self.set(z)
                 return False

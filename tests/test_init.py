@@ -18,7 +18,7 @@ from hpf_pin.cli import main
 from hpf_pin.config import parse_config
 from hpf_pin.descriptions import find_robot
 from hpf_pin.errors import ConfigError
-from hpf_pin.init import scenario_for, write_config
+from hpf_pin.init import GAP, scenario_for, write_config
 from hpf_pin.scenario import build_models
 from hpf_pin.schema import safe_eval
 
@@ -203,9 +203,9 @@ def test_plane_normal_is_a_task_axis_the_arm_pushes_along(arm):
     d[c.rows[k]] = n[k]
     F_hold = _holding_force(J, G, c.effort, d)
     assert F_hold > 0 and F_hold == pytest.approx(r.F_hold, rel=1e-9)
-    # the plane lies 1 cm from the tool along the normal: the run starts out of contact
+    # the plane lies GAP from the tool along the normal: the run starts out of contact
     gap = (np.array(env["point"]) - p[c.rows]) @ n
-    assert gap == pytest.approx(0.01, abs=2e-4)
+    assert gap == pytest.approx(GAP, abs=2e-4)
 
 
 def test_force_target_is_held_with_margin(arm):
