@@ -2,7 +2,7 @@
 
     hpf-pin run [CONFIG] [--out DIR] [--duration S] [--viz [--zmq-url URL] [--viz-rate N] [--viz-wait]]
     hpf-pin compare CONFIG [--out DIR] [--duration S] [--workers N]
-    hpf-pin inspect [CONFIG] [--json]
+    hpf-pin inspect [CONFIG | ROBOT] [--json]
     hpf-pin view DIR [--html FILE] [--zmq-url URL] [--fps N]
     hpf-pin serve
     hpf-pin init ROBOT [--ee FRAME] [--target-force N] [--out FILE] [--overwrite]
@@ -135,12 +135,26 @@ def _finite(x):
     return x
 
 
+def _is_config(target: str) -> bool:
+    """A scenario YAML (else a robot: an example-robot-data name or a URDF path)."""
+    return Path(target).suffix.lower() in (".yaml", ".yml")
+
+
 def _cmd_inspect(args) -> int:
     from .config import load_config, preset_path
     from .inspect import inspect_scenario
     from .scenario import build_scenario
 
-    cfg = load_config(Path(args.target) if args.target else preset_path("paper"))
+    target = args.target
+    if target and not _is_config(target):  # a robot: inspect the scenario `hpf-pin init` would write
+        from .config import parse_config
+        from .init import scenario_for
+
+        res = scenario_for(target)
+        base = Path(target).resolve().parent if Path(target).is_file() else Path.cwd()
+        cfg = parse_config(res.data, base, source=f"hpf-pin init {target}")
+    else:
+        cfg = load_config(Path(target) if target else preset_path("paper"))
     sim = build_scenario(cfg)
     report = inspect_scenario(sim, str(cfg.urdf_path()), stream=None if args.json else sys.stdout)
     if args.json:
@@ -206,7 +220,12 @@ def _cmd_init(args) -> int:
     print(f"  q0 = {list(result.q0)} (manipulability {result.manipulability:.3g})")
     print(f"  task axes {list(result.task_axes)}; plane normal {result.normal_axis}; F_d = {result.F_d:g} N "
           f"(the arm holds {result.F_hold:.4g} N there at q0)")
-    # The stability check of the written config (with its `auto` gains) is printed here.
+    from .config import load_config
+    from .scenario import build_scenario
+    from .stability import check_stability
+
+    rep = check_stability(build_scenario(load_config(out)))
+    print(f"  {rep.summary()}")
     return 0
 
 
@@ -259,7 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--viz-wait", action="store_true", help="with --viz: start once a browser has the viewer open")
     r.set_defaults(func=_cmd_run)
     i = sub.add_parser("inspect", help="print a config's model, tool pose at q0, gains and closed-loop stability")
-    i.add_argument("target", nargs="?", help="scenario YAML (default: the paper preset)")
+    i.add_argument("target", nargs="?", help="scenario YAML (default: the paper preset), or a robot "
+                   "(example-robot-data name or URDF path) to inspect the scenario `hpf-pin init` would write")
     i.add_argument("--json", action="store_true", help="write one JSON object to stdout instead of the table")
     i.set_defaults(func=_cmd_inspect)
 
