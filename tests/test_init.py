@@ -18,7 +18,7 @@ from hpf_pin.cli import main
 from hpf_pin.config import parse_config
 from hpf_pin.descriptions import find_robot
 from hpf_pin.errors import ConfigError
-from hpf_pin.init import GAP, scenario_for, write_config
+from hpf_pin.init import FRICTION_RATE, GAP, IDLE_SHARE, scenario_for, write_config
 from hpf_pin.scenario import build_models
 from hpf_pin.schema import safe_eval
 
@@ -51,7 +51,9 @@ class Chain:
         lock = [self.full.getJointId(n) for n in names if n not in result.joints]
         q_ref = pin.neutral(self.full)
         for name, value in result.locked.items():
-            q_ref[self.full.joints[self.full.getJointId(name)].idx_q] = value
+            jm = self.full.joints[self.full.getJointId(name)]
+            q_ref[jm.idx_q:jm.idx_q + jm.nq] = (math.cos(value), math.sin(value)) if jm.nq == 2 else (value,)
+        self.q_ref = q_ref
         self.model = pin.buildReducedModel(self.full, lock, q_ref) if lock else self.full
         self.data = self.model.createData()
         self.fid = self.model.getFrameId(result.ee_frame)
@@ -114,18 +116,36 @@ def test_tool_frame_exists_and_ends_the_chain(arm):
     assert r.ee_frame == TOOL[robot]
     frames = [f for f in c.full.frames if f.name == r.ee_frame]
     assert len(frames) == 1  # a name the config can look the frame up by
-    chain = _ancestors(c.full, frames[0].parentJoint)
-    assert list(r.joints) == chain  # the joints moving the tool, base to tool, and no others
+    chain = [j for j in _ancestors(c.full, frames[0].parentJoint) if j not in OFF_CHAIN.get(robot, set())]
+    assert list(r.joints) == [j for j in chain if j in r.joints]  # base to tool, in order
     assert r.data["robot"]["ee_frame"] == r.ee_frame
+    # the chain joints left out are the ones that do not move the tool point at q0
+    col = _chain_columns(c, r, chain)
+    idle = {name for name in chain if name not in r.joints}
+    assert idle == {name for name in chain if col[name] < IDLE_SHARE * max(col.values())}
+
+
+def _chain_columns(c, r, chain) -> dict:
+    """|dp/dq_j| [m/rad] at q0 for every chain joint, the idle ones at their locked value."""
+    q = c.q_ref.copy()
+    for name, value in zip(r.joints, r.q0):
+        jm = c.full.joints[c.full.getJointId(name)]
+        q[jm.idx_q:jm.idx_q + jm.nq] = (math.cos(value), math.sin(value)) if jm.nq == 2 else (value,)
+    data = c.full.createData()
+    fid = c.full.getFrameId(r.ee_frame)
+    J = pin.computeFrameJacobian(c.full, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+    return {name: float(np.linalg.norm(J[:, c.full.joints[c.full.getJointId(name)].idx_v])) for name in chain}
 
 
 def test_locked_joints_are_exactly_the_ones_off_the_chain(arm):
     robot, r, c = arm
     names = set(list(c.full.names)[1:])
-    assert set(r.locked) == names - set(r.joints) == OFF_CHAIN.get(robot, set())
+    assert set(r.locked) == names - set(r.joints)
+    assert OFF_CHAIN.get(robot, set()) <= set(r.locked)  # grippers and fingers, plus idle chain joints
     for name, value in r.locked.items():
         jm = c.full.joints[c.full.getJointId(name)]
-        assert c.full.lowerPositionLimit[jm.idx_q] <= value <= c.full.upperPositionLimit[jm.idx_q]
+        if jm.nq == 1:
+            assert c.full.lowerPositionLimit[jm.idx_q] <= value <= c.full.upperPositionLimit[jm.idx_q]
     rc = r.data["robot"]
     if r.locked:
         assert rc["joints"] == list(r.joints) and rc["locked"] == r.locked
@@ -262,7 +282,9 @@ def test_perturbation_friction_and_disturbance_like_the_presets(arm):
     assert [v["mass_scale"] for v in links.values()] == [1.2, 0.8] * (len(links) // 2) + [1.2] * (len(links) % 2)
     plant = d["plant"]
     effort = np.where(np.isfinite(c.effort), c.effort, 0.0)
-    assert plant["viscous"] == pytest.approx(np.clip(effort / 30, 0.05, 5), rel=0.05)
+    M_diag = np.diag(pin.crba(c.model, c.data, c.q(r.q0)))
+    assert plant["viscous"] == pytest.approx(np.minimum(np.clip(effort / 30, 0.05, 5), FRICTION_RATE * M_diag),
+                                             rel=0.05)
     dist = plant["disturbance"]
     assert len(dist) == n and plant["substeps"] == 2 and plant["integrator"] == "rk4"
     for j, spec in enumerate(dist):
@@ -298,12 +320,11 @@ def _with_numbers(data, n):
     return data
 
 
-def test_config_is_valid_but_for_the_auto_gains(arm, tmp_path):
+def test_config_is_valid_as_written(arm, tmp_path):
     robot, r, c = arm
-    cfg = parse_config(_with_numbers(r.data, c.model.nv), base_dir=tmp_path)
+    cfg = parse_config(r.data, base_dir=tmp_path)  # with its `auto` gains
     assert cfg.robot.ee_frame == r.ee_frame and cfg.name == r.name
-    if any(c.model.joints[j].nq == 2 for j in range(1, c.model.njoints)):
-        pytest.skip("continuous joints (nq = 2) are not in this branch's RobotModel")
+    assert parse_config(_with_numbers(r.data, c.model.nv), base_dir=tmp_path).robot == cfg.robot
     models = build_models(cfg)  # the chain, the locked joints, the tool frame and every perturbed link exist
     assert models.actual.n == c.model.nv and models.actual.ee_frame == r.ee_frame
     assert models.nominal.model.inertias[1].mass != pytest.approx(models.actual.model.inertias[1].mass)
@@ -352,7 +373,8 @@ def test_bad_ee_frame_is_a_config_error_naming_it():
 
 def test_ee_on_a_finger_locks_the_finger_joints():
     r = scenario_for("panda", ee="panda_leftfinger")
-    assert set(r.locked) == OFF_CHAIN["panda"] and len(r.joints) == 7
+    assert OFF_CHAIN["panda"] <= set(r.locked)
+    assert set(r.joints) <= {f"panda_joint{i}" for i in range(1, 8)} and len(r.joints) >= 6
 
 
 def test_target_force_override_and_its_bounds():
