@@ -83,7 +83,7 @@ class RobotModel:
         self.data = model.createData()
         self.name = name
         self.ee_frame = ee_frame
-        self.ee_frame_id = model.getFrameId(ee_frame)
+        self.ee_frame_id = frame_id(model, ee_frame)
         if task not in TASKS:
             raise ModelError(f"task {task!r} is not one of {list(TASKS)}")
         self.task = task
@@ -369,3 +369,15 @@ def _check_serial_fixed_base(model: pin.Model) -> None:
                 f"{model.names[model.parents[i]]!r}, not from {model.names[i - 1]!r}; "
                 "list the chain's joints in robot.joints to lock the others"
             )
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    """The frame called ``name``; where a link and a joint share it, the link's (BODY) frame."""
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    if len(ids) > 1:
+        bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+        if len(bodies) != 1:
+            raise ModelError(f"robot.ee_frame: {name!r} names {len(ids)} frames of the URDF and none of them "
+                             "alone is a link; pick another frame")
+        return bodies[0]
+    return ids[0]

@@ -21,7 +21,8 @@ What is held fixed for the linearisation:
 
 Two operating points:
 
-- **in contact**: the loop runs with those references until it settles, and is
+- **in contact**: the loop, as configured, runs with those references until it settles;
+  then, frozen as above, Newton's method finds its equilibrium nearby, and it is
   linearised there;
 - **free space** at q0 (contact switched off): the mode along an unconstrained force
   direction is neutral (|lambda| = 1), since nothing feeds back the position along it.
@@ -111,8 +112,6 @@ class _Loop:
         self.sim = copy.deepcopy(sim)
         s = self.sim
         s.reset()
-        _freeze(s.observer)
-        _freeze(s.controller)
         s.plant.disturbance = None
         s.plant._coulomb_on = False
         if not contact:
@@ -129,6 +128,15 @@ class _Loop:
         self.with_dJ = bool(getattr(s.controller, "needs_jdot", True))
         q, _ = s.plant.measure()
         s.observer.observe(q)  # the state is taken after the observer has seen q_k
+
+    def freeze(self) -> None:
+        """Weights back to zero, robust gains and learning rates to zero; the state is kept."""
+        state = self.get()
+        self.sim.observer.reset()
+        self.sim.controller.reset()
+        _freeze(self.sim.observer)
+        _freeze(self.sim.controller)
+        self.set(state)
 
     # ----------------------------------------------------------- state access
     def get(self) -> list[np.ndarray]:
@@ -254,6 +262,7 @@ def _dominant_joints(loop: _Loop, vec: np.ndarray, names: list[str], share: floa
 def _free_space(sim: Simulation) -> tuple[float, list[float]]:
     """(radius without the neutral modes, |lambda| of the neutral modes) at q0 in free space."""
     loop = _Loop(sim, contact=False)
+    loop.freeze()
     A = linearise(loop)
     lam, V = np.linalg.eig(A)
     n = sim.plant.robot.n
@@ -274,11 +283,13 @@ def _free_space(sim: Simulation) -> tuple[float, list[float]]:
 def check_stability(sim: Simulation, t_settle: float = 2.0) -> StabilityReport:
     """Linearise ``sim``'s closed loop in contact and in free space (see the module doc).
 
-    The in-contact point: the loop runs t_settle [s] with the held references, then
-    Newton's method on the period map finds the equilibrium nearby.
+    The in-contact point: the loop (with its robust terms and learning) runs t_settle [s]
+    with the held references; then, frozen, Newton's method on the period map finds the
+    equilibrium nearby.
     """
     loop = _Loop(sim, contact=True)
     finite, t_used = loop.settle(t_settle)
+    loop.freeze()
     settled = finite and loop.equilibrium()
     note = "" if settled else ("the loop diverged while settling" if not finite
                                else "no equilibrium found near where the loop settled")

@@ -40,7 +40,7 @@ import pinocchio as pin
 
 from .errors import ConfigError, ViewerError
 from .manifold import JointManifold
-from .robot import TASK_AXES
+from .robot import TASK_AXES, frame_id
 
 __all__ = [
     "MeshcatServer",
@@ -308,7 +308,7 @@ def load_robot_geometry(urdf_path: str | Path, ee_frame: str, joints: Optional[S
             model, visual = pin.buildReducedModel(model, visual, *plan)
         else:
             model = pin.buildReducedModel(model, *plan)
-    fid = model.getFrameId(ee_frame)
+    fid = frame_id(model, ee_frame)
     if visual is not None and visual.ngeoms > 0:
         return RobotGeometry(model, visual, fid, False)
     return RobotGeometry(model, skeleton_geometry(model, fid), fid, True, note or "the URDF has no visual geometry")
