@@ -40,7 +40,8 @@ def test_linearisation_predicts_one_period():
     """A small deviation from the equilibrium maps through one period as the Jacobian says."""
     sim = _sim(_preset("ur5_table.yaml"))
     loop = _Loop(sim, contact=True)
-    loop.settle(0.5)
+    loop.settle(1.0)
+    loop.freeze()
     assert loop.equilibrium()
     A = linearise(loop)
     z0 = loop.get()
@@ -101,3 +102,43 @@ def test_inspect_table_prints_the_verdict(capsys):
     out = capsys.readouterr().out
     for word in ("shoulder_pan_joint", "wrist_3_joint", "tool0", "tool at q0", "spectral radius", "verdict: stable"):
         assert word in out
+
+
+def _xarm7_colinear(tmp_path):
+    """The issue's case: all 7 joints at q0 = [0, 0, 0, 1.5, 0, 1.2, 0] (joints 1 and 3 colinear),
+    nominal masses x1.2, K_d = 0.12 M0_ii / dt per joint: fine joint by joint, unstable coupled."""
+    from hpf_pin.init import scenario_for
+    from hpf_pin.scenario import build_models
+
+    d = copy.deepcopy(scenario_for("xarm7").data)
+    d["robot"].pop("joints", None)
+    d["robot"].pop("locked", None)
+    q0 = [0.0, 0.0, 0.0, 1.5, 0.0, 1.2, 0.0]
+    d["robot"]["q0"], d["robot"]["v0"] = q0, [0.0] * 7
+    d["nominal"] = {"all_links": {"mass_scale": 1.2}}
+    d["plant"].pop("disturbance")
+    models = build_models(parse_config(copy.deepcopy(d), tmp_path))
+    X = models.actual.ee_position(np.array(q0))
+    n_ = np.asarray(d["environment"]["normal"], dtype=float)
+    d["environment"]["point"] = (X + 0.005 * n_).tolist()
+    d["task"]["position"] = [{"type": "constant", "value": float(x)} for x in X + 0.005 * n_]
+    M0 = models.nominal.mass_matrix(np.array(q0))
+    d["plant"]["viscous"] = np.minimum(1.0, 20.0 * np.diag(models.actual.mass_matrix(np.array(q0)))).tolist()
+    d["controller"]["K_d"] = (0.12 * np.diag(M0) / d["simulation"]["dt"]).tolist()
+    d["controller"]["K_np"] = 5.0
+    assert np.max(0.12 * np.ones(7)) < 0.5  # what the old per-joint K_d dt / M0_ii check called "ok"
+    return d
+
+
+def test_xarm7_colinear_joints_are_unstable_and_diverge(tmp_path, capsys):
+    d = _xarm7_colinear(tmp_path)
+    path = tmp_path / "xarm7_bad.yaml"
+    path.write_text(yaml.safe_dump(d))
+    assert main(["inspect", "--json", str(path)]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["stable"] is False and rep["spectral_radius"] > 2.0
+    assert {"joint1", "joint3"} <= set(rep["dominant_joints"])
+    d["simulation"]["duration"] = 0.5
+    assert _sim(d, tmp_path).run().diverged is not None
+    d["controller"]["K_d"] = "auto"  # K_d = w_d M0(q0) places every coupled mode
+    assert check_stability(_sim(d, tmp_path)).stable
