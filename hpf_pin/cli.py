@@ -168,8 +168,11 @@ def _stability_warning(sim) -> None:
 
     rep = check_stability(sim)
     if not rep.stable:
-        print(f"hpf-pin: warning: the linearised loop is unstable (robust terms and learning off): "
-              f"{rep.summary()}", file=sys.stderr, flush=True)
+        where = f"; dominant mode on {', '.join(rep.dominant_joints)}" if rep.dominant_joints else ""
+        why = f" ({rep.note})" if rep.note else ""
+        print(f"hpf-pin: warning: the linearised loop is unstable with its robust terms and learning off: "
+              f"spectral radius {rep.spectral_radius:.6f} in contact, {rep.free_space_radius:.6f} in free space"
+              f"{where}{why}; only the robust terms can carry it (see docs/gains.md)", file=sys.stderr, flush=True)
 
 
 def _cmd_view(args) -> int:
