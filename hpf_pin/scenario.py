@@ -25,7 +25,7 @@ from .perturbation import perturb_urdf
 from .plant import Plant
 from .robot import RobotModel
 from .schema import as_vector
-from .simulation import References, Simulation
+from .simulation import References, RunOptions, Simulation
 from .trajectories import (Constant, ExpRise, PiecewiseLinear, Ramp, Sine, Triangle,
                            VectorTrajectory)
 
@@ -127,12 +127,11 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
     cfg, gains = resolve_auto(cfg, models.nominal, models.kinematics, env, q0)
     observer = build_observer(cfg.observer, ObserverContext(models.nominal, dt, q0, plant.true_velocity))
     controller = build_controller(cfg.controller, ControllerContext(models.nominal, env, dt))
-    sim = Simulation(plant=plant, observer=observer, controller=controller, nominal=models.nominal,
-                      kinematics=models.kinematics, env=env, refs=refs, dt=dt,
-                      duration=float(cfg.simulation.duration), settle_time=float(cfg.simulation.settle_time),
-                      max_velocity=float(cfg.simulation.max_velocity), name=cfg.name,
-                      settle_from=cfg.simulation.settle_from, clip_torque=cfg.simulation.clip_torque,
-                      singularity_threshold=float(cfg.simulation.singularity_threshold))
+    sc = cfg.simulation
+    options = RunOptions(duration=float(sc.duration), settle_time=float(sc.settle_time),
+                         max_velocity=float(sc.max_velocity), name=cfg.name, settle_from=sc.settle_from,
+                         clip_torque=sc.clip_torque, singularity_threshold=float(sc.singularity_threshold))
+    sim = Simulation(plant, observer, controller, models.nominal, models.kinematics, env, refs, dt, options)
     sim.config = cfg  # with every 'auto' gain resolved
     sim.auto_gains = gains  # the derivation (None without 'auto')
     return sim

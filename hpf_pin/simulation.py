@@ -14,7 +14,7 @@ import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -26,7 +26,7 @@ from .plant import Plant
 from .robot import ModelTerms, RobotModel
 from .trajectories import VectorTrajectory
 
-__all__ = ["References", "Simulation", "SimulationResult", "LOG_KEYS"]
+__all__ = ["References", "Simulation", "SimulationResult", "RunOptions", "Period", "LOG_KEYS"]
 
 #: Arrays of a run's log, with their units.
 LOG_KEYS = {
@@ -88,150 +88,130 @@ class SimulationResult:
         return path
 
 
+@dataclass(frozen=True)
+class RunOptions:
+    """How a run is measured and guarded (the config's ``simulation`` section)."""
+
+    duration: float = 10.0  # [s]
+    settle_time: float = 2.0  # [s] start of the metrics window
+    max_velocity: float = 1e3  # [rad/s] divergence threshold
+    name: str = "run"
+    settle_from: str = "start"  # "contact": the window opens settle_time after contact
+    clip_torque: bool = False  # clip tau to the URDF effort limits
+    singularity_threshold: float = 1e-3  # warn once below this manipulability
+
+
+class Period(NamedTuple):
+    """Everything one control period produced: what the hooks see."""
+
+    k: int
+    t: float  # [s]
+    q: np.ndarray  # measured (nq,)
+    v: np.ndarray  # the plant's true velocity at t (logged; never seen by the controller) [rad/s]
+    F_e: np.ndarray  # measured contact force (m,) [N]
+    q_hat: np.ndarray  # (nq,)
+    v_hat: np.ndarray  # [rad/s]
+    terms: ModelTerms
+    F: np.ndarray  # controlled force coordinates (s,) [N]
+    tau_e: np.ndarray  # J^T F_e [N m]
+    ref: Reference
+    tau_cmd: np.ndarray  # commanded [N m]
+    tau: np.ndarray  # applied [N m]
+
+
 class Simulation:
     """Runs plant, observer and controller for ``duration`` seconds at period ``dt``."""
 
     def __init__(self, plant: Plant, observer: Observer, controller: Controller, nominal: RobotModel,
                  kinematics: RobotModel, env: ContactEnvironment, refs: References, dt: float,
-                 duration: float, settle_time: float = 2.0, max_velocity: float = 1e3, name: str = "run",
-                 settle_from: str = "start", clip_torque: bool = False, singularity_threshold: float = 1e-3):
+                 options: RunOptions = RunOptions()):
         self.plant, self.observer, self.controller = plant, observer, controller
         self.nominal, self.kinematics, self.env, self.refs = nominal, kinematics, env, refs
-        self.dt, self.duration, self.settle_time = dt, duration, settle_time
-        self.max_velocity = max_velocity
-        self.name = name
-        self.settle_from = settle_from
-        self.clip_torque = clip_torque
-        self.singularity_threshold = singularity_threshold
+        self.dt, self.options = dt, options
+        self.duration, self.settle_time, self.name = options.duration, options.settle_time, options.name
+        self.max_velocity, self.settle_from = options.max_velocity, options.settle_from
+        self.clip_torque, self.singularity_threshold = options.clip_torque, options.singularity_threshold
         self.effort_limit = plant.robot.effort_limit  # [N m]
+        self.with_dJ = bool(getattr(controller, "needs_jdot", True))  # dJ only for those that use it
 
     def reset(self) -> None:
         self.plant.reset()
         self.observer.reset()
         self.controller.reset()
 
+    def model_terms(self, q: np.ndarray, v_hat: np.ndarray) -> ModelTerms:
+        """M0, C0, G0 of the nominal model and X, J, dJ of the controller's kinematics at (q, v^)."""
+        M, C, G = self.nominal.dynamics(q, v_hat)
+        X, J, dJ = self.kinematics.kinematics(q, v_hat, self.with_dJ)
+        return ModelTerms(M, C, G, X, J, dJ)
+
+    def control(self, k: int, t: float, q, F_e, q_hat, v_hat, ref: Reference, limit=None, v=None) -> Period:
+        """Model terms and the controller's torque at a measurement and an estimate."""
+        terms = self.model_terms(q, v_hat)
+        F = self.env.force(F_e)
+        tau_e = terms.J.T @ F_e
+        tau_cmd = self.controller.step(t, q, v_hat, F, tau_e, terms, ref)
+        tau = tau_cmd if limit is None else limit(t, tau_cmd)
+        return Period(k, t, q, v, F_e, q_hat, v_hat, terms, F, tau_e, ref, tau_cmd, tau)
+
+    def period(self, k: int, limit=None) -> Period:
+        """One control period: the data flow of the loop."""
+        t = k * self.dt
+        q, F_e = self.plant.measure()
+        v = self.plant.v.copy()
+        q_hat, v_hat = self.observer.update(q)
+        p = self.control(k, t, q, F_e, q_hat, v_hat, self.refs(t), limit, v)
+        self.observer.predict(q, p.tau, p.tau_e, p.terms)
+        self.plant.step(p.tau, self.dt)
+        return p
+
     def run(self, duration: Optional[float] = None, progress: bool = False, timing: bool = False,
-            on_step: Optional[Callable[[int, dict], None]] = None) -> SimulationResult:
+            on_step: Optional[Callable[[int, dict], None]] = None, hooks: Sequence = ()) -> SimulationResult:
         """Run from the initial state. A divergence ends the run early; the log up to it is kept.
 
         ``on_step(k, log)``, if given, is called after period k is logged (``log`` holds the
-        preallocated arrays of LOG_KEYS; row k is the newest). It must be cheap: the
-        viewer uses it, throttled to its own frame rate.
+        preallocated arrays of LOG_KEYS; row k is the newest). ``hooks`` are further
+        callables ``hook(period)``. With ``timing`` the components are timed (it costs a
+        little); ``result.timing`` has the microseconds per period.
         """
-        self.reset()
-        duration = self.duration if duration is None else duration
-        N = int(round(duration / self.dt))
-        n, m, s = self.plant.robot.n, self.env.m, self.env.s
-        shapes = {"t": (), "q": (n,), "v": (n,), "q_hat": (n,), "q_tilde": (n,), "v_hat": (n,), "tau": (n,),
-                  "tau_e": (n,), "tau_cmd": (n,), "X": (m,), "X_d": (m,), "F": (s,), "F_d": (s,), "F_e": (m,),
-                  "s_hat": (n,), "manipulability": ()}
-        lim, clip = self.effort_limit, self.clip_torque
-        with_dJ = bool(getattr(self.controller, "needs_jdot", True))  # dJ only for those that use it
-        warned_singular = warned_limit = False
-        warnings_: list[str] = []
-        log = {k: np.full((N,) + sh, np.nan) for k, sh in shapes.items()}
-        plant, obs, ctrl, env, refs = self.plant, self.observer, self.controller, self.env, self.refs
-        nominal, kin = self.nominal, self.kinematics
-        chart, difference = plant.robot.chart, plant.robot.difference
-        dt, vmax = self.dt, self.max_velocity
-        clock = time.perf_counter
-        t_plant = t_obs = t_ctrl = t_model = 0.0
-        bar = None
-        if progress:
-            from tqdm import tqdm
+        from . import hooks as hk
 
-            bar = tqdm(total=N, desc=self.name, unit="step", mininterval=0.5, leave=False)
-        diverged = None
-        interrupted = False
-        k = 0
-        start = clock()
+        self.reset()
+        N = int(round((self.duration if duration is None else duration) / self.dt))
+        rec = hk.Recorder(self, N)
+        limits = hk.TorqueLimits(self.effort_limit, self.clip_torque, rec.warnings)
+        chain = [rec, hk.Singularity(self.kinematics, self.singularity_threshold, rec),
+                 hk.DivergenceGuard(self.plant, self.max_velocity, self.dt)]
+        if on_step is not None:
+            chain.append(lambda p: on_step(p.k, rec.log))
+        chain += list(hooks)
+        timer = hk.Timer(self) if timing else None
+        bar = hk.Progress(N, self.name) if progress else None
+        if bar is not None:
+            chain.append(bar)
+        k, diverged, interrupted = 0, None, False
+        start = time.perf_counter()
         try:
             for k in range(N):
-                t = k * dt
-                c0 = clock()
-                q, F_e = plant.measure()
-                c1 = clock()
-                q_hat, v_hat = obs.observe(q)
-                c1b = clock()
-                M, C, G = nominal.dynamics(q, v_hat)
-                X, J, dJ = kin.kinematics(q, v_hat, with_dJ)
-                terms = ModelTerms(M, C, G, X, J, dJ)
-                F = env.force(F_e)
-                tau_e = J.T @ F_e
-                ref = refs(t)
-                c2 = clock()
-                tau_cmd = ctrl.step(t, q, v_hat, F, tau_e, terms, ref)
-                over = np.abs(tau_cmd) > lim
-                hit = over.any()
-                tau = np.clip(tau_cmd, -lim, lim) if (clip and hit) else tau_cmd
-                c3 = clock()
-                log["t"][k] = t
-                log["q"][k] = chart(q)
-                log["v"][k] = plant.v
-                log["q_hat"][k] = chart(q_hat)
-                log["q_tilde"][k] = difference(q_hat, q)  # q (-) q^
-                log["v_hat"][k] = v_hat
-                log["tau"][k] = tau
-                log["tau_cmd"][k] = tau_cmd
-                log["tau_e"][k] = tau_e
-                log["X"][k] = X
-                log["X_d"][k] = ref.X_d
-                log["F"][k] = F
-                log["F_d"][k] = ref.F_d
-                log["F_e"][k] = F_e
-                log["s_hat"][k] = getattr(ctrl, "s_hat", np.nan)
-                w = log["manipulability"][k] = kin.manipulability(J)
-                if w < self.singularity_threshold and not warned_singular:
-                    warned_singular = True
-                    warnings_.append(f"near a singularity at t = {t:.3f} s: manipulability {w:.2e} "
-                                     f"< {self.singularity_threshold:g}")
-                if hit and not warned_limit:
-                    warned_limit = True
-                    j = int(np.argmax(np.abs(tau_cmd) / lim))
-                    warnings_.append(f"torque limit hit at t = {t:.3f} s: joint {j + 1} asks "
-                                     f"{tau_cmd[j]:.1f} N m, limit {lim[j]:g} N m"
-                                     + (" (clipped)" if clip else " (not clipped)"))
-                if not (np.isfinite(tau).all() and np.abs(v_hat).max() <= vmax):  # also catches NaN
-                    raise DivergenceError(f"non-finite torque, or velocity estimate above {vmax:g} rad/s, "
-                                          f"at t = {t:.3f} s", t, k)
-                c4 = clock()
-                obs.advance(q, tau, tau_e, terms)
-                c5 = clock()
-                plant.step(tau, dt)
-                c6 = clock()
-                if not np.abs(plant.v).max() <= vmax:  # also catches NaN
-                    raise DivergenceError(
-                        f"the arm's velocity exceeded {vmax:g} rad/s (or became non-finite) at t = {t + dt:.3f} s",
-                        t + dt, k + 1)
-                if timing:
-                    t_plant += (c1 - c0) + (c6 - c5)
-                    t_obs += (c1b - c1) + (c5 - c4)
-                    t_model += c2 - c1b
-                    t_ctrl += c3 - c2
-                if on_step is not None:
-                    on_step(k, log)
-                if bar is not None and k % 200 == 199:
-                    bar.update(k + 1 - bar.n)
+                p = self.period(k, limits)
+                for hook in chain:
+                    hook(p)
             k = N
         except DivergenceError as exc:
-            diverged = str(exc)
-            k = min(exc.step, N)  # rows before the failure are complete
+            diverged, k = str(exc), min(exc.step, N)  # rows before the failure are complete
         except (np.linalg.LinAlgError, FloatingPointError) as exc:
-            diverged = f"numerical failure at t = {k * dt:.3f} s: {exc}"  # rows before step k are complete
+            diverged = f"numerical failure at t = {k * self.dt:.3f} s: {exc}"  # rows before step k are complete
         except KeyboardInterrupt:
             interrupted = True  # rows before step k are complete
         finally:
             if bar is not None:
-                bar.update(k - bar.n)
-                bar.close()
-        wall = clock() - start
-        arrays = {key: a[:k] for key, a in log.items()}
-        tm = {}
-        if timing and k:
-            tm = {"plant_us": 1e6 * t_plant / k, "model_us": 1e6 * t_model / k,
-                  "observer_us": 1e6 * t_obs / k, "controller_us": 1e6 * t_ctrl / k,
-                  "step_us": 1e6 * wall / k}
-        for msg in warnings_:
+                bar.close(k)
+            if timer is not None:
+                timer.close()
+        wall = time.perf_counter() - start
+        tm = timer.result(k, wall) if timer is not None else {}
+        for msg in rec.warnings:
             warnings.warn(msg, RuntimeWarning, stacklevel=2)
-        return SimulationResult(self.name, arrays, env.K_minus, self.settle_time, dt, k, wall, diverged, tm,
-                                interrupted, self.settle_from, lim.copy(), warnings_)
+        return SimulationResult(self.name, rec.arrays(k), self.env.K_minus, self.settle_time, self.dt, k, wall,
+                                diverged, tm, interrupted, self.settle_from, self.effort_limit.copy(),
+                                list(rec.warnings))

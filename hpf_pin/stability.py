@@ -41,7 +41,6 @@ from typing import Optional
 import numpy as np
 import pinocchio as pin
 
-from .robot import ModelTerms
 from .simulation import References, Simulation
 from .trajectories import Constant, VectorTrajectory
 
@@ -126,8 +125,9 @@ class _Loop:
         self.fields += [(s.controller, a, k) for a, k in s.controller.state_fields]
         self.sizes = [n if k == "q" else np.size(getattr(o, a)) for o, a, k in self.fields]
         self.with_dJ = bool(getattr(s.controller, "needs_jdot", True))
+        self.limit = ((lambda t, tau: np.clip(tau, -s.effort_limit, s.effort_limit)) if s.clip_torque else None)
         q, _ = s.plant.measure()
-        s.observer.observe(q)  # the state is taken after the observer has seen q_k
+        s.observer.update(q)  # the state is taken after the observer has seen q_k
 
     def freeze(self) -> None:
         """Weights back to zero, robust gains and learning rates to zero; the state is kept."""
@@ -164,23 +164,16 @@ class _Loop:
 
     # ------------------------------------------------------------ the period
     def period(self) -> None:
-        """One control period, as the loop of :class:`~hpf_pin.simulation.Simulation` runs it."""
+        """One control period from the state after the observer's update, by the loop's own steps."""
         s = self.sim
-        plant, obs, ctrl, env = s.plant, s.observer, s.controller, s.env
+        plant, obs = s.plant, s.observer
         q, F_e = plant.measure()
         q_hat, v_hat = obs.estimate(q)
-        M, C, G = s.nominal.dynamics(q, v_hat)
-        X, J, dJ = s.kinematics.kinematics(q, v_hat, self.with_dJ)
-        terms = ModelTerms(M, C, G, X, J, dJ)
-        F = env.force(F_e)
-        tau_e = J.T @ F_e
-        tau = ctrl.step(0.0, q, v_hat, F, tau_e, terms, self.ref)
-        if s.clip_torque:
-            tau = np.clip(tau, -s.effort_limit, s.effort_limit)
-        obs.advance(q, tau, tau_e, terms)
-        plant.step(tau, s.dt)
+        p = s.control(0, 0.0, q, F_e, q_hat, v_hat, self.ref, self.limit)
+        obs.predict(q, p.tau, p.tau_e, p.terms)
+        plant.step(p.tau, s.dt)
         q1, _ = plant.measure()
-        obs.observe(q1)
+        obs.update(q1)
 
     def step_map(self, state) -> list[np.ndarray]:
         self.set(state)

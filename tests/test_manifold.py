@@ -243,11 +243,11 @@ def test_nno_observes_a_continuous_joint_as_a_revolute_one(case):
         est, err = [], []
         for k in range(1500):
             q, _ = plant.measure()
-            q_hat, v_hat = obs.observe(q)
+            q_hat, v_hat = obs.update(q)
             est.append(np.concatenate([robot.chart(q_hat), v_hat]))
             err.append(np.concatenate([robot.difference(q_hat, q), plant.v - v_hat]))
             tau = _tau(k * dt)
-            obs.advance(q, tau, np.zeros(3), robot.terms(q, v_hat))
+            obs.predict(q, tau, np.zeros(3), robot.terms(q, v_hat))
             plant.step(tau, dt)
         out.append((np.array(est), np.array(err), plant.robot.chart(plant.q)))
     (est_c, err_c, end_c), (est_r, err_r, end_r) = out

@@ -23,13 +23,13 @@ def _run_observer(plant_robot, nominal, cfg, T=3.0):
     for k in range(int(T / DT)):
         t = k * DT
         q, F_e = plant.measure()
-        q_hat, v_hat = obs.observe(q)
+        q_hat, v_hat = obs.update(q)
         qd = q0 + 0.4 * np.sin(2 * t) * np.array([1.0, -1.0])
         vd = 0.8 * np.cos(2 * t) * np.array([1.0, -1.0])
         tau = plant_robot.gravity(q) + 400 * (qd - q) + 40 * (vd - plant.v)
         errs.append(np.linalg.norm(plant.v - v_hat))
         qerrs.append(np.linalg.norm(q - q_hat))
-        obs.advance(q, tau, np.zeros(2), nominal.terms(q, v_hat))
+        obs.predict(q, tau, np.zeros(2), nominal.terms(q, v_hat))
         plant.step(tau, DT)
     return np.array(errs), np.array(qerrs)
 

@@ -46,12 +46,12 @@ def drive(observer, nominal, q0, duration=2.0, mutate=None):
         q = q0 + A * np.sin(W * t[k])
         v = A * W * np.cos(W * t[k])
         a = -A * W * W * np.sin(W * t[k])
-        q_hat, v_hat = observer.observe(q)
+        q_hat, v_hat = observer.update(q)
         out_v[k], out_vh[k], out_eq[k] = v, v_hat, q_hat - q
         tau = nominal.rnea(q, v, a)
         M, C, G = nominal.dynamics(q, v_hat)
         X, J, dJ = nominal.kinematics(q, v_hat)
-        observer.advance(q, tau, zero, ModelTerms(M, C, G, X, J, dJ))
+        observer.predict(q, tau, zero, ModelTerms(M, C, G, X, J, dJ))
         if not np.all(np.isfinite(v_hat)) or np.max(np.abs(v_hat)) > 1e6:
             return t[: k + 1], out_v[: k + 1], out_vh[: k + 1], out_eq[: k + 1]
     return t, out_v, out_vh, out_eq

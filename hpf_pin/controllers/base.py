@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -48,9 +49,21 @@ class Controller(ABC):
     robust_fields: tuple[str, ...] = ()
     learning_fields: tuple[str, ...] = ()
 
+    #: attributes that make up the whole state (for ``state`` and ``restore``)
+    _state_attrs: tuple[str, ...] = ()
+
     @abstractmethod
     def reset(self) -> None:
         """Return to the initial state (weights, integrators)."""
+
+    def state(self) -> dict:
+        """A copy of the whole state (weights, integrators, the last s^)."""
+        return {a: copy.deepcopy(getattr(self, a)) for a in self._state_attrs}
+
+    def restore(self, state: dict) -> None:
+        """Return to a state from :meth:`state`."""
+        for a, v in state.items():
+            setattr(self, a, copy.deepcopy(v))
 
     @abstractmethod
     def step(self, t: float, q: np.ndarray, v_hat: np.ndarray, F: np.ndarray, tau_e: np.ndarray,

@@ -190,6 +190,8 @@ class RBFGains(HybridGains):
 class RBFHybridController(HybridController):
     """Base of the RBF-network controllers. State: the weights W^ (N x n)."""
 
+    _state_attrs = ("W", "s_hat")
+
     def __init__(self, cfg: RBFGains, ctx: ControllerContext):
         self.net = rbf_for(cfg.rbf, ctx.nominal, "controller.rbf")
         self.gamma = float(cfg.gamma)

@@ -55,6 +55,7 @@ class IHPFC(RBFHybridController):
     name = "ihpfc"
     robust_fields = ("delta", "gamma_delta")
     learning_fields = ("gamma",)
+    _state_attrs = ("W", "s_hat", "delta")
 
     def _init(self, cfg: IHPFCConfig, ctx: ControllerContext) -> None:
         self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")

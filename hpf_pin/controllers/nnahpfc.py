@@ -62,6 +62,7 @@ class NNAHPFC(HybridController):
     name = "nnahpfc"
     robust_fields = ("K_z",)
     learning_fields = ("F_W", "G_V")
+    _state_attrs = ("W", "V", "s_hat")
 
     def _init(self, cfg: NNAHPFCConfig, ctx: ControllerContext) -> None:
         n = self.n

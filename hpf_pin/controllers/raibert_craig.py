@@ -53,6 +53,7 @@ class RaibertCraig(Controller):
 
     name = "raibert_craig"
     state_fields = (("int_e_F", "v"),)
+    _state_attrs = ("int_e_F",)
 
     def __init__(self, cfg: RaibertCraigConfig, ctx: ControllerContext):
         env = ctx.env

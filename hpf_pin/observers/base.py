@@ -7,6 +7,7 @@ have n = nv values.
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Callable, Optional
@@ -29,7 +30,8 @@ class ObserverContext:
 
 
 class Observer(ABC):
-    """One period: ``observe(q)`` gives the estimate at t_k; ``advance`` propagates to t_k+1.
+    """One period: ``update(q)`` corrects with the new measurement and gives the estimate at
+    t_k; ``predict`` propagates over the period with the applied torque.
 
     ``state_fields`` names the attributes that hold the observer's state between periods,
     each with its kind: ``"q"`` (a configuration, on the joint manifold) or ``"v"`` (a
@@ -47,15 +49,27 @@ class Observer(ABC):
         """Return to the initial estimate."""
 
     @abstractmethod
-    def observe(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q_hat (nq,), v_hat [rad/s] (n,)) at the measured configuration q (nq,)."""
+    def update(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q_hat (nq,), v_hat [rad/s] (n,)) at t_k, corrected with the measurement q_k (nq,)."""
 
-    def advance(self, q: np.ndarray, tau: np.ndarray, tau_e: np.ndarray, terms: ModelTerms) -> None:
-        """Propagate over one period with torque tau and contact torque tau_e [N m] held."""
+    def predict(self, q: np.ndarray, tau: np.ndarray, tau_e: np.ndarray, terms: ModelTerms) -> None:
+        """Propagate over one period from q (nq,) with torque tau and contact torque tau_e [N m] held."""
+
+    #: attributes that make up the whole state (for ``state`` and ``restore``)
+    _state_attrs: tuple[str, ...] = ()
+
+    def state(self) -> dict:
+        """A copy of the whole state (estimates, weights, anything pending)."""
+        return {a: copy.deepcopy(getattr(self, a)) for a in self._state_attrs}
+
+    def restore(self, state: dict) -> None:
+        """Return to a state from :meth:`state`."""
+        for a, v in state.items():
+            setattr(self, a, copy.deepcopy(v))
 
     @abstractmethod
     def estimate(self, q) -> tuple[np.ndarray, np.ndarray]:
         """The current (q_hat [rad], v_hat [rad/s]) at the latest measurement q [rad], without advancing."""
 
     def clear_pending(self) -> None:
-        """Drop any update deferred to the next ``observe`` (after the state is set by hand)."""
+        """Drop any update deferred to the next ``update`` (after the state is set by hand)."""

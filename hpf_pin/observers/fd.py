@@ -34,6 +34,7 @@ class FiniteDifferenceObserver(Observer):
 
     name = "fd"
     state_fields = (("q_prev", "q"), ("v_hat", "v"))
+    _state_attrs = ("q_prev", "v_hat", "_first")
 
     def __init__(self, cfg: FDConfig, ctx: ObserverContext):
         n = ctx.nominal.n
@@ -56,7 +57,7 @@ class FiniteDifferenceObserver(Observer):
     def clear_pending(self) -> None:
         self._first = False
 
-    def observe(self, q):
+    def update(self, q):
         if self._first:  # no previous sample: keep v^0
             self._first = False
         else:

@@ -73,6 +73,7 @@ class HighGainObserver(Observer):
 
     name = "hgo"
     state_fields = (("q_hat", "q"), ("v_hat", "v"))
+    _state_attrs = ("q_hat", "v_hat", "k", "_v_out")
 
     def __init__(self, cfg: HGOConfig, ctx: ObserverContext):
         n = ctx.nominal.n
@@ -123,11 +124,11 @@ class HighGainObserver(Observer):
     def estimate(self, q):
         return self.q_hat, self._output()
 
-    def observe(self, q):
+    def update(self, q):
         self._v_out = self._output()
         return self.q_hat, self._v_out
 
-    def advance(self, q, tau, tau_e, terms: ModelTerms) -> None:
+    def predict(self, q, tau, tau_e, terms: ModelTerms) -> None:
         dt = self.dt
         eps = self.eps(self.k * dt)
         e = self.robot.difference(self.q_hat, q)  # q (-) q^ [rad]

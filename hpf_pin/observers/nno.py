@@ -16,7 +16,10 @@ unless a joint is continuous); the network's input is (chart(q), x^2), n values 
 Discretisation (ERRATA 15): explicit Euler rings at the paper's gains at 1 kHz, so the
 default is semi-implicit Euler: x^2 is updated first and x^1 uses the new x^2. The step
 from t_k-1 to t_k takes its innovation x~1 from the newest measurement q_k (``innovation:
-current``, the default), so the estimate the controller uses at t_k has seen q_k. With
+current``, the default), so the estimate the controller uses at t_k has seen q_k. It is
+split in two: ``predict`` computes the model part over the period (M0^-1 (tau - tau_e),
+the network, the robust gain) with that period's torque, and ``update`` completes the
+step when q_k arrives. With
 ``innovation: previous`` it uses q_k-1: the estimate then lags one period, which is
 harmless on the two-link arm but destabilises the observer-controller loop of a UR5
 (measured on configs/ur5_table.yaml: 16 N RMS force error against 0.39 N).
@@ -67,6 +70,7 @@ class NNObserver(Observer):
 
     name = "nno"
     state_fields = (("x1", "q"), ("x2", "v"))
+    _state_attrs = ("x1", "x2", "W", "_pending")
     robust_fields = ("rho", "psi_M")
     learning_fields = ("gamma",)
 
@@ -99,40 +103,42 @@ class NNObserver(Observer):
         self.x1 = self.x1_0.copy()
         self.x2 = self.x2_0.copy()
         self.W = np.zeros((self.net.N, self.n))
-        self._last = None
+        self._pending = None  # the period's model part, waiting for the next measurement
 
     def estimate(self, q):
         return self.x1, self.x2
 
     def clear_pending(self) -> None:
-        self._last = None
+        self._pending = None
 
-    def observe(self, q):
-        if self._current and self._last is not None:
-            self._update(q, *self._last)
+    def update(self, q):
+        """Finish the step to t_k with the innovation x~1 = q_k (-) x^1 (``innovation: current``)."""
+        if self._current and self._pending is not None:
+            self._correct(q, self._pending)
+            self._pending = None
         return self.x1, self.x2
 
-    def advance(self, q, tau, tau_e, terms: ModelTerms) -> None:
-        if self._current:
-            self._last = (q, tau, tau_e, terms)  # used with the next measurement
-        else:
-            self._update(q, q, tau, tau_e, terms)
+    def predict(self, q, tau, tau_e, terms: ModelTerms) -> None:
+        """The model part of the step over the period, with the applied tau and tau_e [N m].
 
-    def _update(self, q_meas, q, tau, tau_e, terms: ModelTerms) -> None:
-        """One semi-implicit (or explicit) Euler step over the last period.
-
-        ``q_meas`` (nq,) gives the innovation x~1; ``q``, ``tau``, ``tau_e`` and ``terms``
-        are those of the period being integrated.
+        With ``innovation: current`` the step waits for the next measurement (``update``);
+        with ``previous`` it completes now, with the innovation from this period's q.
         """
-        dt, robot = self.dt, self.robot
-        x1t = robot.difference(self.x1, q_meas)  # x~1 = q (-) x^1 [rad]
+        part = self._model_part(q, tau, tau_e, terms)
+        if self._current:
+            self._pending = part
+        else:
+            self._correct(q, part)
+
+    def _model_part(self, q, tau, tau_e, terms: ModelTerms):
+        """(a, xi, xi W, robust gain) of Eqs. (14) and (28) over the period [rad/s^2, -, rad/s^2, rad/s^2]."""
         u = tau - tau_e
         if self._nominal_term:
             u = u - terms.C @ self.x2 - terms.G
         a = np.linalg.solve(terms.M, u)  # M0^-1 (tau - tau_e [- C0 x^2 - G0]) [rad/s^2]
         xin = self._xin
         n = self.n
-        xin[:n] = robot.chart(q)
+        xin[:n] = self.robot.chart(q)
         xin[n:] = self.x2
         xi = self.net.features(xin)
         gain = self.rho
@@ -141,8 +147,15 @@ class NNObserver(Observer):
             if lam <= self.psi_M:
                 raise FloatingPointError(f"observer.psi_M = {self.psi_M:g} reached lambda_min(M0^-1) = {lam:.4g}")
             gain = gain + self.psi_M * np.linalg.norm(a) / (lam - self.psi_M)
+        return a, xi, xi @ self.W, gain
+
+    def _correct(self, q_meas, part) -> None:
+        """The semi-implicit (or explicit) Euler step with the innovation from ``q_meas``."""
+        dt, robot = self.dt, self.robot
+        a, xi, xiW, gain = part
+        x1t = robot.difference(self.x1, q_meas)  # x~1 = q (-) x^1 [rad]
         v_o = gain * switch(x1t, self.cfg.robust)
-        dx2 = -self.K1 * self.x2 + self.K2 * x1t + a + xi @ self.W + v_o
+        dx2 = -self.K1 * self.x2 + self.K2 * x1t + a + xiW + v_o
         if self.gamma:
             self.W += (dt * self.gamma) * np.outer(xi, x1t)
         if self.cfg.integrator == "semi_implicit":

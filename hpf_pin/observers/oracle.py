@@ -30,8 +30,8 @@ class OracleObserver(Observer):
     def reset(self) -> None:
         pass
 
-    def observe(self, q):
+    def update(self, q):
         return q, np.array(self._v())
 
     def estimate(self, q):
-        return self.observe(q)
+        return self.update(q)
