@@ -18,6 +18,7 @@ import numpy as np
 from pydantic import Field
 
 from .errors import ConfigError
+from .kernels.common import rbf_features
 from .schema import Num, Strict
 
 __all__ = ["RBFNetwork", "RBFConfig", "build_rbf", "rbf_for"]
@@ -37,15 +38,13 @@ class RBFNetwork:
         self._inv_w2 = 1.0 / (w * w)
         self.scale = None if scale is None else np.asarray(scale, dtype=float).reshape(self.d)
         self.offset = None if offset is None else np.asarray(offset, dtype=float).reshape(self.d)
+        self.scale_k = np.zeros(0) if self.scale is None else self.scale  # the kernels' "none" is empty
+        self.offset_k = np.zeros(0) if self.offset is None else self.offset
+        self.centres = np.ascontiguousarray(self.centres)
 
     def features(self, x: np.ndarray) -> np.ndarray:
         """xi(x), shape (N,), each in (0, 1]."""
-        if self.offset is not None:
-            x = x - self.offset
-        if self.scale is not None:
-            x = x * self.scale
-        diff = self.centres - x
-        return np.exp(-np.einsum("ij,ij->i", diff, diff) * self._inv_w2)
+        return rbf_features(np.asarray(x, dtype=float), self.centres, self._inv_w2, self.offset_k, self.scale_k)
 
     # ------------------------------------------------------------ layouts
     @classmethod

@@ -7,9 +7,10 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import Field
 
+from .kernels.common import SAT, SIGN, robust_switch
 from .schema import Num, Strict
 
-__all__ = ["RobustConfig", "switch"]
+__all__ = ["RobustConfig", "switch", "robust_kind"]
 
 
 class RobustConfig(Strict):
@@ -19,8 +20,11 @@ class RobustConfig(Strict):
     phi: Union[Literal["auto"], Annotated[Num, Field(gt=0)]] = 1e-2  # boundary-layer width, in the switched signal's unit
 
 
-def switch(x: np.ndarray, cfg: RobustConfig) -> np.ndarray:
+def robust_kind(cfg) -> tuple[int, float]:
+    """(kind, phi) for the kernels: SIGN or SAT, and the boundary layer (1 for sgn)."""
+    return (SIGN, 1.0) if cfg.type == "sign" else (SAT, float(cfg.phi))
+
+
+def switch(x: np.ndarray, cfg) -> np.ndarray:
     """sgn(x) or sat(x / phi), elementwise."""
-    if cfg.type == "sign":
-        return np.sign(x)
-    return np.clip(x / cfg.phi, -1.0, 1.0)
+    return robust_switch(np.asarray(x, dtype=float), *robust_kind(cfg))

@@ -103,6 +103,10 @@ def test_flipped_sign_diverges_or_misses_bound(case):
 def test_flipped_robust_term_misses_bound(module, monkeypatch):
     """-rho sgn(s^) (or -delta^ sgn(s^)) opposes s^; +rho sgn(s^) must miss the bound."""
     name = module.__name__.rsplit(".", 1)[1]
+    if name == "hpftc":  # its robust term is inside the compiled torque kernel: flip it through rho
+        err = run({**BASE[name], "rho": -float(BASE[name].get("rho", 50.0))})
+        assert not within(err, DEFAULT_BOUND), f"{name}: still {err[0]:.3g} N, {1e3 * err[1]:.3g} mm"
+        return
     monkeypatch.setattr(module, "switch", lambda x, cfg: -switch(x, cfg))
     err = run(BASE[name])
     assert not within(err, DEFAULT_BOUND), f"{name}: still {err[0]:.3g} N, {1e3 * err[1]:.3g} mm"

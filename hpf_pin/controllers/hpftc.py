@@ -24,10 +24,10 @@ from __future__ import annotations
 
 from typing import Literal
 
-import numpy as np
 
 from ..robot import ModelTerms
-from ..robust import switch
+from ..kernels.hybrid import hpftc_torque
+from ..robust import robust_kind
 from ..schema import AutoGain, as_vector
 from .base import ControllerContext, Reference
 from .hybrid import RBFGains, RBFHybridController, SlidingTerms
@@ -52,12 +52,10 @@ class HPFTC(RBFHybridController):
 
     def _init(self, cfg: HPFTCConfig, ctx: ControllerContext) -> None:
         self.rho = as_vector(cfg.rho, self.n, "controller.rho")
+        self._kind, self._phi = robust_kind(cfg.robust)
 
     def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
-        s_hat = sl.s_hat
-        xi = self.features(q, v_hat)
-        v_c = -self.rho * switch(s_hat, self.cfg.robust)
-        tau = self.nominal_feedforward(terms, sl) - self.K_d @ s_hat + tau_e + xi @ self.W + v_c
-        if self.gamma:
-            self.W -= (self.dt * self.gamma) * np.outer(xi, s_hat)
-        return tau
+        net = self.net
+        return hpftc_torque(terms.M, terms.C, terms.G, sl.dq_r, sl.ddq_r, sl.s_hat, tau_e, self.net_input(q, v_hat),
+                            net.centres, net._inv_w2, net.offset_k, net.scale_k, self.W, self.K_d, self.rho,
+                            self._kind, self._phi, self.gamma, self.dt)

@@ -30,7 +30,7 @@ import numpy as np
 from pydantic import Field
 
 from ..errors import ConfigError
-from ..linalg import damped_pinv
+from ..kernels.hybrid import hybrid_reference
 from ..rbf import RBFConfig, rbf_for
 from ..robust import RobustConfig
 from ..robot import ModelTerms
@@ -96,30 +96,27 @@ class HybridReference:
         self.damping = float(damping)
         self.jdot_feedforward = bool(jdot_feedforward)
         self.robot = ctx.nominal  # for q (-) x_d
-        self.I_n = np.eye(ctx.nominal.n)
+        self._zero_n = np.zeros(ctx.nominal.n)
+        self.K = np.ascontiguousarray(self.K, dtype=float)
+        self.K_plus = np.ascontiguousarray(self.K_plus, dtype=float)
+        self.K_minus = np.ascontiguousarray(self.K_minus, dtype=float)
+        self.K_pp = np.asarray(K_pp, dtype=float)
+        self.K_fp = np.asarray(K_fp, dtype=float)
 
     def __call__(self, q: np.ndarray, v_hat: np.ndarray, F: np.ndarray, terms: ModelTerms,
                  ref: Reference) -> SlidingTerms:
-        X, J, dJ = terms.X, terms.J, terms.dJ
-        Kp, Km = self.K_plus, self.K_minus
-        Jp = damped_pinv(J, self.damping)  # J+ (n, m)
-        Jm = self.I_n - Jp @ J  # J- (n, n)
-        X2 = J @ v_hat  # X^_2 [m/s]
-        e_F = F - ref.F_d  # e_F1 [N]
-        e_X = X - ref.X_d  # e_X1 [m]
-        e_F2 = self.K @ X2 - ref.dF_d  # e^_F2 [N/s]
-        e_X2 = X2 - ref.dX_d  # e^_X2 [m/s]
-        dx_r, ddx_r = ref.dx_d, ref.ddx_d  # joint-space reference of the null-space term
+        J = terms.J
         if self.K_np is not None:
             robot = self.robot
-            dx_r = dx_r - self.K_np * robot.difference(robot.from_chart(ref.x_d), q)  # K_np (q (-) x_d)
-            ddx_r = ddx_r - self.K_np * (v_hat - ref.dx_d)
-        dq_r = Jp @ (Kp @ (ref.dF_d - self.K_fp * e_F) + Km @ (ref.dX_d - self.K_pp * e_X)) + Jm @ dx_r
-        ddq_r = Jp @ (Kp @ (ref.ddF_d - self.K_fp * e_F2) + Km @ (ref.ddX_d - self.K_pp * e_X2)) + Jm @ ddx_r
-        s_hat = v_hat - dq_r  # = J+ (K+ E^_F + K- E^_X) + J- e^_x2, since K+ K + K- = I and J+ J + J- = I
-        if self.jdot_feedforward:
-            ddq_r = ddq_r - Jp @ (dJ @ v_hat)
-        return SlidingTerms(Jp, Jm, X2, e_F, e_X, e_F2, e_X2, dq_r, ddq_r, s_hat)
+            e_post = robot.difference(robot.from_chart(ref.x_d), q)  # q (-) x_d [rad]
+            K_np = self.K_np
+        else:
+            e_post, K_np = self._zero_n, self._zero_n
+        dJ = terms.dJ if self.jdot_feedforward else J
+        out = hybrid_reference(J, dJ, terms.X, v_hat, F, e_post, self.K, self.K_plus, self.K_minus, self.K_pp,
+                               self.K_fp, K_np, self.damping, self.jdot_feedforward, ref.F_d, ref.dF_d, ref.ddF_d,
+                               ref.X_d, ref.dX_d, ref.ddX_d, ref.dx_d, ref.ddx_d)
+        return SlidingTerms(*out)
 
 
 class HybridController(Controller):

@@ -40,7 +40,8 @@ from pydantic import Field
 from ..errors import ConfigError
 from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
-from ..robust import RobustConfig, switch
+from ..kernels.nno import nno_correct, nno_model_part
+from ..robust import RobustConfig, robust_kind
 from ..schema import AutoGain, Num, Strict, Vec, as_vector
 from .base import Observer, ObserverContext
 
@@ -88,6 +89,7 @@ class NNObserver(Observer):
         self._nominal_term = cfg.model_term == "nominal"
         self._current = cfg.innovation == "current"
         self.net = rbf_for(cfg.rbf, robot, "observer.rbf")
+        self._kind, self._phi = robust_kind(cfg.robust)
         if self.psi_M > 0.0:
             lam0 = 1.0 / np.linalg.eigvalsh(robot.mass_matrix(np.asarray(ctx.q0, dtype=float)))[-1]
             if self.psi_M >= lam0:
@@ -135,29 +137,24 @@ class NNObserver(Observer):
         u = tau - tau_e
         if self._nominal_term:
             u = u - terms.C @ self.x2 - terms.G
-        a = np.linalg.solve(terms.M, u)  # M0^-1 (tau - tau_e [- C0 x^2 - G0]) [rad/s^2]
         xin = self._xin
         n = self.n
         xin[:n] = self.robot.chart(q)
         xin[n:] = self.x2
-        xi = self.net.features(xin)
-        gain = self.rho
-        if self.psi_M > 0.0:
-            lam = 1.0 / np.linalg.eigvalsh(terms.M)[-1]  # lambda_min(M0^-1)
-            if lam <= self.psi_M:
-                raise FloatingPointError(f"observer.psi_M = {self.psi_M:g} reached lambda_min(M0^-1) = {lam:.4g}")
-            gain = gain + self.psi_M * np.linalg.norm(a) / (lam - self.psi_M)
-        return a, xi, xi @ self.W, gain
+        net = self.net
+        a, xi, xiW, gain, lam = nno_model_part(terms.M, u, xin, net.centres, net._inv_w2, net.offset_k,
+                                               net.scale_k, self.W, self.rho, self.psi_M)
+        if self.psi_M > 0.0 and not lam > self.psi_M:
+            raise FloatingPointError(f"observer.psi_M = {self.psi_M:g} reached lambda_min(M0^-1) = {lam:.4g}")
+        return a, xi, xiW, gain
 
     def _correct(self, q_meas, part) -> None:
         """The semi-implicit (or explicit) Euler step with the innovation from ``q_meas``."""
         dt, robot = self.dt, self.robot
         a, xi, xiW, gain = part
         x1t = robot.difference(self.x1, q_meas)  # x~1 = q (-) x^1 [rad]
-        v_o = gain * switch(x1t, self.cfg.robust)
-        dx2 = -self.K1 * self.x2 + self.K2 * x1t + a + xiW + v_o
-        if self.gamma:
-            self.W += (dt * self.gamma) * np.outer(xi, x1t)
+        dx2 = nno_correct(x1t, self.x2, a, xi, xiW, gain, self.K1, self.K2, self.W, self.gamma, dt,
+                          self._kind, self._phi)
         if self.cfg.integrator == "semi_implicit":
             self.x2 = self.x2 + dt * dx2
             self.x1 = robot.integrate(self.x1, dt * self.x2)

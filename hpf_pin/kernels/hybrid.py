@@ -1,0 +1,58 @@
+"""The hybrid reference velocity and sliding variable (Eqs. 40, 43), and HPFTC's torque (Eqs. 51, 56, 57)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .common import rbf_features, robust_switch
+
+__all__ = ["hybrid_reference", "hpftc_torque"]
+
+
+@njit(cache=True)
+def hybrid_reference(J, dJ, X, v_hat, F, e_post, K, Kp, Km, K_pp, K_fp, K_np, damping, jdot,
+                     F_d, dF_d, ddF_d, X_d, dX_d, ddX_d, dx_d, ddx_d):
+    """(J+, J-, X^_2, e_F, e_X, e^_F2, e^_X2, dq_r, ddq_r, s^); see controllers/hybrid.py.
+
+    ``e_post`` = q (-) x_d [rad] is used only where K_np > 0; ``dJ`` only with ``jdot``.
+    """
+    m, n = J.shape
+    A = J @ J.T
+    if damping != 0.0:
+        for i in range(m):
+            A[i, i] += damping * damping
+    Jp = np.linalg.solve(A, J).T.copy()  # J+ = J^T (J J^T + d^2 I)^-1 (n, m)
+    Jm = np.eye(n) - Jp @ J  # J- (n, n)
+    X2 = J @ v_hat  # X^_2 [m/s]
+    e_F = F - F_d
+    e_X = X - X_d
+    e_F2 = K @ X2 - dF_d
+    e_X2 = X2 - dX_d
+    dx_r = dx_d.copy()
+    ddx_r = ddx_d.copy()
+    for i in range(n):
+        if K_np[i] != 0.0:
+            dx_r[i] = dx_d[i] - K_np[i] * e_post[i]
+            ddx_r[i] = ddx_d[i] - K_np[i] * (v_hat[i] - dx_d[i])
+    dq_r = Jp @ (Kp @ (dF_d - K_fp * e_F) + Km @ (dX_d - K_pp * e_X)) + Jm @ dx_r
+    ddq_r = Jp @ (Kp @ (ddF_d - K_fp * e_F2) + Km @ (ddX_d - K_pp * e_X2)) + Jm @ ddx_r
+    s_hat = v_hat - dq_r
+    if jdot:
+        ddq_r = ddq_r - Jp @ (dJ @ v_hat)
+    return Jp, Jm, X2, e_F, e_X, e_F2, e_X2, dq_r, ddq_r, s_hat
+
+
+@njit(cache=True)
+def hpftc_torque(M, C, G, dq_r, ddq_r, s_hat, tau_e, xin, centres, inv_w2, offset, scale, W, K_d, rho,
+                 kind, phi, gamma, dt):
+    """tau = M0 ddq_r + C0 dq_r + G0 - K_d s^ + tau_e + W^T xi + v_c [N m]; W^ -= dt gamma xi s^^T in place."""
+    xi = rbf_features(xin, centres, inv_w2, offset, scale)
+    v_c = -rho * robust_switch(s_hat, kind, phi)
+    tau = (M @ ddq_r + C @ dq_r + G) - K_d @ s_hat + tau_e + xi @ W + v_c
+    if gamma != 0.0:
+        g = dt * gamma
+        for i in range(xi.shape[0]):
+            for j in range(s_hat.shape[0]):
+                W[i, j] -= g * xi[i] * s_hat[j]
+    return tau
