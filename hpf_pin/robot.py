@@ -20,6 +20,8 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import DimensionError, FrameNotFound, ModelError
+from .kernels.model import manipulability as _manipulability
+from .kernels.model import symmetric_from_upper
 from .manifold import JointManifold, is_continuous
 
 __all__ = ["RobotModel", "ModelTerms", "TASK_AXES", "TASKS"]
@@ -156,8 +158,7 @@ class RobotModel:
     def dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M [kg m^2], C [kg m^2/s], G [N m]) at (q, v)."""
         model, data = self.model, self.data
-        M = pin.crba(model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T
+        M = symmetric_from_upper(pin.crba(model, data, q))
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
         G = pin.computeGeneralizedGravity(model, data, q).copy()
         return M, C, G
@@ -210,7 +211,7 @@ class RobotModel:
         """M(q) [kg m^2], symmetric positive definite."""
         self._check_q(q)
         M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        return symmetric_from_upper(M)
 
     def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C(q, v) [kg m^2/s] with dM/dt - 2C skew-symmetric."""
@@ -294,7 +295,7 @@ class RobotModel:
 
     def manipulability(self, J: np.ndarray) -> float:
         """Yoshikawa's measure sqrt(det(J J^T)) of a task Jacobian."""
-        return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+        return float(_manipulability(np.ascontiguousarray(J)))
 
     def _check_q(self, q: np.ndarray, *vectors: np.ndarray) -> None:
         if np.shape(q) != (self.nq,):

@@ -48,6 +48,27 @@ class References:
         x, dx, ddx = self.posture(t)
         return Reference(F, dF, ddF, X, dX, ddX, x, dx, ddx)
 
+    def table(self, t: np.ndarray) -> list[np.ndarray]:
+        """The nine arrays of :class:`Reference` at the times t [s], each (len(t), dim)."""
+        return [a for tr in (self.force, self.position, self.posture) for a in tr.table(t)]
+
+
+class ReferenceTable:
+    """References at the periods k dt, evaluated a chunk of periods at a time."""
+
+    CHUNK = 4096  # periods per evaluation
+
+    def __init__(self, refs: References, dt: float):
+        self.refs, self.dt = refs, dt
+        self.k0, self.k1, self.cols = 0, 0, []
+
+    def __call__(self, k: int) -> Reference:
+        if not self.k0 <= k < self.k1:
+            self.k0, self.k1 = k, k + self.CHUNK
+            self.cols = self.refs.table(np.arange(self.k0, self.k1) * self.dt)
+        i = k - self.k0
+        return Reference(*[a[i] for a in self.cols])
+
 
 @dataclass
 class SimulationResult:
@@ -133,8 +154,10 @@ class Simulation:
         self.clip_torque, self.singularity_threshold = options.clip_torque, options.singularity_threshold
         self.effort_limit = plant.robot.effort_limit  # [N m]
         self.with_dJ = bool(getattr(controller, "needs_jdot", True))  # dJ only for those that use it
+        self._ref = ReferenceTable(refs, dt)
 
     def reset(self) -> None:
+        self._ref = ReferenceTable(self.refs, self.dt)
         self.plant.reset()
         self.observer.reset()
         self.controller.reset()
@@ -160,7 +183,7 @@ class Simulation:
         q, F_e = self.plant.measure()
         v = self.plant.v.copy()
         q_hat, v_hat = self.observer.update(q)
-        p = self.control(k, t, q, F_e, q_hat, v_hat, self.refs(t), limit, v)
+        p = self.control(k, t, q, F_e, q_hat, v_hat, self._ref(k), limit, v)
         self.observer.predict(q, p.tau, p.tau_e, p.terms)
         self.plant.step(p.tau, self.dt)
         return p

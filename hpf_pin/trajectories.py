@@ -31,6 +31,11 @@ class Trajectory:
     def __call__(self, t: float) -> tuple[float, float, float]:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, dp/dt, d2p/dt2) at every time of the array t [s]."""
+        p, dp, ddp = zip(*(self(float(ti)) for ti in np.ravel(t)))
+        return np.array(p), np.array(dp), np.array(ddp)
+
 
 class Constant(Trajectory):
     def __init__(self, value: float):
@@ -38,6 +43,10 @@ class Constant(Trajectory):
 
     def __call__(self, t):
         return self.value, 0.0, 0.0
+
+    def at(self, t):
+        z = np.zeros(np.shape(t))
+        return z + self.value, z, z.copy()
 
 
 class Ramp(Trajectory):
@@ -56,6 +65,12 @@ class Ramp(Trajectory):
             return self.end, 0.0, 0.0
         return self.start + self.rate * (t - self.t0), self.rate, 0.0
 
+    def at(self, t):
+        t = np.asarray(t, dtype=float)
+        inside = (t > self.t0) & (t < self.t1)
+        p = np.where(t <= self.t0, self.start, np.where(t >= self.t1, self.end, self.start + self.rate * (t - self.t0)))
+        return p, np.where(inside, self.rate, 0.0), np.zeros(t.shape)
+
 
 class Sine(Trajectory):
     """offset + amplitude sin(omega t + phase); omega in [rad/s]."""
@@ -66,6 +81,11 @@ class Sine(Trajectory):
     def __call__(self, t):
         arg = self.w * t + self.phi
         s, c = math.sin(arg), math.cos(arg)
+        return self.c + self.a * s, self.a * self.w * c, -self.a * self.w * self.w * s
+
+    def at(self, t):
+        arg = self.w * np.asarray(t, dtype=float) + self.phi
+        s, c = np.sin(arg), np.cos(arg)
         return self.c + self.a * s, self.a * self.w * c, -self.a * self.w * self.w * s
 
 
@@ -101,6 +121,10 @@ class ExpRise(Trajectory):
         e = math.exp(-self.r * t)
         return self.c + self.a * (1.0 - e), self.a * self.r * e, -self.a * self.r * self.r * e
 
+    def at(self, t):
+        e = np.exp(-self.r * np.asarray(t, dtype=float))
+        return self.c + self.a * (1.0 - e), self.a * self.r * e, -self.a * self.r * self.r * e
+
 
 class Triangle(Trajectory):
     """Triangle wave from ``low`` (t = 0) up to ``high`` at period/2 and back; Eq. (62).
@@ -122,6 +146,13 @@ class Triangle(Trajectory):
             return self.low + self.rate * tau, self.rate, 0.0
         return self.high - self.rate * (tau - half), -self.rate, 0.0
 
+    def at(self, t):
+        tau = np.asarray(t, dtype=float) % self.T
+        half = 0.5 * self.T
+        up = tau < half
+        p = np.where(up, self.low + self.rate * tau, self.high - self.rate * (tau - half))
+        return p, np.where(up, self.rate, -self.rate), np.zeros(tau.shape)
+
 
 class VectorTrajectory:
     """Stacks scalar trajectories into vectors (p, dp, ddp)."""
@@ -139,6 +170,11 @@ class VectorTrajectory:
         """(p, dp/dt, d2p/dt2) at t [s], each of shape (dim,)."""
         p, dp, ddp = zip(*(c(t) for c in self.components))
         return np.array(p), np.array(dp), np.array(ddp)
+
+    def table(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, dp/dt, d2p/dt2) at the times t [s], each of shape (len(t), dim)."""
+        cols = [c.at(t) for c in self.components]
+        return tuple(np.stack([c[i] for c in cols], axis=1) if cols else np.zeros((len(t), 0)) for i in range(3))
 
     def value(self, t: float) -> np.ndarray:
         """p(t) alone, shape (dim,)."""

@@ -26,7 +26,7 @@ from typing import Literal
 
 
 from ..robot import ModelTerms
-from ..kernels.hybrid import hpftc_torque
+from ..kernels.hybrid import hpftc_step, hpftc_torque
 from ..robust import robust_kind
 from ..schema import AutoGain, as_vector
 from .base import ControllerContext, Reference
@@ -53,6 +53,19 @@ class HPFTC(RBFHybridController):
     def _init(self, cfg: HPFTCConfig, ctx: ControllerContext) -> None:
         self.rho = as_vector(cfg.rho, self.n, "controller.rho")
         self._kind, self._phi = robust_kind(cfg.robust)
+
+    def step(self, t, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference):
+        """The reference and the torque in one compiled call (the same kernels as ``_torque``)."""
+        r, net = self.reference, self.net
+        e_post, K_np = r.posture_error(q, ref)
+        dJ = terms.dJ if r.jdot_feedforward else terms.J
+        tau, self.s_hat = hpftc_step(terms.J, dJ, terms.X, terms.M, terms.C, terms.G, v_hat, F, tau_e, e_post,
+                                     r.K, r.K_plus, r.K_minus, r.K_pp, r.K_fp, K_np, r.damping,
+                                     r.jdot_feedforward, ref.F_d, ref.dF_d, ref.ddF_d, ref.X_d, ref.dX_d,
+                                     ref.ddX_d, ref.dx_d, ref.ddx_d, self.net_input(q, v_hat), net.centres,
+                                     net._inv_w2, net.offset_k, net.scale_k, self.W, self.K_d, self.rho,
+                                     self._kind, self._phi, self.gamma, self.dt)
+        return tau
 
     def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
         net = self.net

@@ -103,15 +103,17 @@ class HybridReference:
         self.K_pp = np.asarray(K_pp, dtype=float)
         self.K_fp = np.asarray(K_fp, dtype=float)
 
+    def posture_error(self, q: np.ndarray, ref: Reference) -> tuple[np.ndarray, np.ndarray]:
+        """(q (-) x_d [rad], K_np [1/s]); zeros without a null-space posture gain."""
+        if self.K_np is None:
+            return self._zero_n, self._zero_n
+        robot = self.robot
+        return robot.difference(robot.from_chart(ref.x_d), q), self.K_np
+
     def __call__(self, q: np.ndarray, v_hat: np.ndarray, F: np.ndarray, terms: ModelTerms,
                  ref: Reference) -> SlidingTerms:
         J = terms.J
-        if self.K_np is not None:
-            robot = self.robot
-            e_post = robot.difference(robot.from_chart(ref.x_d), q)  # q (-) x_d [rad]
-            K_np = self.K_np
-        else:
-            e_post, K_np = self._zero_n, self._zero_n
+        e_post, K_np = self.posture_error(q, ref)
         dJ = terms.dJ if self.jdot_feedforward else J
         out = hybrid_reference(J, dJ, terms.X, v_hat, F, e_post, self.K, self.K_plus, self.K_minus, self.K_pp,
                                self.K_fp, K_np, self.damping, self.jdot_feedforward, ref.F_d, ref.dF_d, ref.ddF_d,

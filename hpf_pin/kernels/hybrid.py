@@ -7,7 +7,7 @@ from numba import njit
 
 from .common import rbf_features, robust_switch
 
-__all__ = ["hybrid_reference", "hpftc_torque"]
+__all__ = ["hybrid_reference", "hpftc_torque", "hpftc_step"]
 
 
 @njit(cache=True)
@@ -56,3 +56,16 @@ def hpftc_torque(M, C, G, dq_r, ddq_r, s_hat, tau_e, xin, centres, inv_w2, offse
             for j in range(s_hat.shape[0]):
                 W[i, j] -= g * xi[i] * s_hat[j]
     return tau
+
+
+@njit(cache=True)
+def hpftc_step(J, dJ, X, M, C, G, v_hat, F, tau_e, e_post, K, Kp, Km, K_pp, K_fp, K_np, damping, jdot,
+               F_d, dF_d, ddF_d, X_d, dX_d, ddX_d, dx_d, ddx_d, xin, centres, inv_w2, offset, scale, W, K_d,
+               rho, kind, phi, gamma, dt):
+    """HPFTC's period: the hybrid reference, then the torque (tau [N m], s^ [rad/s])."""
+    out = hybrid_reference(J, dJ, X, v_hat, F, e_post, K, Kp, Km, K_pp, K_fp, K_np, damping, jdot,
+                           F_d, dF_d, ddF_d, X_d, dX_d, ddX_d, dx_d, ddx_d)
+    dq_r, ddq_r, s_hat = out[7], out[8], out[9]
+    tau = hpftc_torque(M, C, G, dq_r, ddq_r, s_hat, tau_e, xin, centres, inv_w2, offset, scale, W, K_d,
+                       rho, kind, phi, gamma, dt)
+    return tau, s_hat
