@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from .errors import DivergenceError
+from .kernels.loop import diverged, over_limit
 
 __all__ = ["Recorder", "TorqueLimits", "Singularity", "DivergenceGuard", "Progress", "Timer"]
 
@@ -61,7 +62,7 @@ class TorqueLimits:
 
     def __call__(self, t: float, tau_cmd: np.ndarray) -> np.ndarray:
         lim = self.limit
-        if not (np.abs(tau_cmd) > lim).any():
+        if not over_limit(tau_cmd, lim):
             return tau_cmd
         if not self.warned:
             self.warned = True
@@ -94,10 +95,11 @@ class DivergenceGuard:
 
     def __call__(self, p) -> None:
         vmax = self.v_max
-        if not (np.isfinite(p.tau).all() and np.abs(p.v_hat).max() <= vmax):  # also catches NaN
+        code = diverged(p.tau, p.v_hat, self.plant.v, vmax)
+        if code == 1:  # also NaN
             raise DivergenceError(f"non-finite torque, or velocity estimate above {vmax:g} rad/s, "
                                   f"at t = {p.t:.3f} s", p.t, p.k)
-        if not np.abs(self.plant.v).max() <= vmax:
+        if code == 2:
             raise DivergenceError(f"the arm's velocity exceeded {vmax:g} rad/s (or became non-finite) at "
                                   f"t = {p.t + self.dt:.3f} s", p.t + self.dt, p.k + 1)
 
