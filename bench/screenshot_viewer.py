@@ -5,7 +5,7 @@
 Starts a meshcat server, runs ``hpf-pin run CONFIG --viz --zmq-url ...`` against it
 (as fast as it computes), then saves what the viewer shows at the end of the run: the
 server's scene, loaded in headless Chromium as one self-contained page
-(:func:`hpf_pin.screenshot.screenshot_scene`). The live page would get the scene over
+(:func:`tests._screenshot.screenshot_scene`). The live page would get the scene over
 its websocket, which Chromium's virtual time does not wait for, so with a mesh arm
 (UR5) the screenshot would be taken before the scene has arrived.
 """
@@ -17,9 +17,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-from hpf_pin.cli import main as hpf_pin
-from hpf_pin.screenshot import screenshot_scene
-from hpf_pin.viz import start_server
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # the screenshot helper is test tooling, in tests/, not in the package
+
+from hpf_pin.cli import main as hpf_pin  # noqa: E402
+from hpf_pin.viz import start_server  # noqa: E402
+from tests._screenshot import screenshot_scene  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -17,6 +17,7 @@ from .observers import OBSERVERS, Observer
 from .plant import Plant
 from .rbf import RBFNetwork
 from .robot import ModelTerms, RobotModel
+from .runfolder import SavedRun, read_run, write_run
 from .scenario import build_scenario
 from .simulation import Simulation, SimulationResult
 
@@ -39,6 +40,7 @@ __all__ = [
     "RBFNetwork",
     "Reference",
     "RobotModel",
+    "SavedRun",
     "ScenarioConfig",
     "Simulation",
     "SimulationResult",
@@ -47,6 +49,8 @@ __all__ = [
     "load_config",
     "parse_config",
     "preset_path",
+    "read_run",
     "scenario_for",
     "write_config",
+    "write_run",
 ]

@@ -46,34 +46,9 @@ def _print_metrics(metrics: dict, stream=None) -> None:
     print(f"steps {metrics['steps']}, wall time {metrics['wall_time_s']:.2f} s{extra}", file=stream)
 
 
-def save_run(result, cfg, out: Path, figure: bool = True, csv: bool = False) -> dict:
-    """Write metrics.json, log.npz, config.yaml and figure.png (and log.csv) of a run into ``out``."""
-    import yaml
-
-    from .metrics import compute_metrics
-
-    out.mkdir(parents=True, exist_ok=True)
-    result.save_npz(out / "log.npz")
-    if csv:
-        result.save_csv(out / "log.csv")
-    metrics = compute_metrics(result)
-    metrics["name"] = cfg.name
-    metrics["interrupted"] = result.interrupted
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    data = cfg.model_dump(mode="json", exclude={"base_dir"})
-    data["robot"]["urdf"] = str(cfg.urdf_path().resolve())
-    data["robot"]["name"] = None  # the saved config names the resolved file
-    (out / "config.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
-    if figure and result.steps > 1:
-        from .plots import plot_runs
-
-        plot_runs([(f"{cfg.observer.type.upper()} + {cfg.controller.type.upper()}", result.arrays)],
-                  result.K_minus, out / "figure.png", cfg.robot.task_axes, title=cfg.name)
-    return metrics
-
-
 def _cmd_run(args) -> int:
     from .config import load_config, preset_path
+    from .runfolder import write_run
     from .scenario import build_scenario
 
     path = Path(args.config) if args.config else preset_path("paper")
@@ -101,7 +76,7 @@ def _cmd_run(args) -> int:
         print(f"hpf-pin: running {cfg.name} ({path}), {cfg.simulation.duration:g} s at dt = {cfg.simulation.dt:g} s",
               file=sys.stderr)
         result = sim.run(progress=not args.no_progress, on_step=view)
-        metrics = save_run(result, sim.config, out, figure=not args.no_figure, csv=args.csv)
+        metrics = write_run(out, result, sim.config, figure=not args.no_figure, csv=args.csv)
         if view is not None:
             view.finish(result)
     finally:
@@ -204,7 +179,7 @@ def _cmd_view(args) -> int:
 
 
 def _cmd_serve(args) -> int:
-    from .meshcat_server import main as serve
+    from .viz.meshcat_server import main as serve
 
     print("hpf-pin: meshcat server; pass its zmq_url to `hpf-pin run --viz --zmq-url` (Ctrl-C to stop)",
           file=sys.stderr, flush=True)

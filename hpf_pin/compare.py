@@ -29,6 +29,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .metrics import error_signals
+from .runfolder import replacing, write_text
 
 __all__ = ["run_comparison", "settling_time", "chatter", "evaluate_claims", "Claim", "SETTLING_BAND",
            "CHATTER_WINDOWS", "CHATTER_FACTOR"]
@@ -83,12 +84,12 @@ def run_measures(arrays: dict, K_minus: np.ndarray, settle_time: float, duration
 # ------------------------------------------------------------------ running
 def _run_one(cfg, out_dir: str) -> dict:
     """Worker: build, run and save one scenario; return its log and metrics."""
-    from .cli import save_run
+    from .runfolder import write_run
     from .scenario import build_scenario
 
     sim = build_scenario(cfg)
     result = sim.run()
-    metrics = save_run(result, cfg, Path(out_dir) / cfg.name, figure=False)
+    metrics = write_run(Path(out_dir) / cfg.name, result, cfg, figure=False)
     return {"name": cfg.name, "arrays": result.arrays, "K_minus": result.K_minus, "metrics": metrics}
 
 
@@ -118,7 +119,7 @@ def run_comparison(cmp, out: Path, workers: int = 2, log=sys.stderr) -> list[dic
                 results[r["name"]] = r
                 print(f"hpf-pin: {r['name']}: done", file=log)
     entries = []
-    for run, cfg in zip(cmp.runs, cfgs):
+    for cfg in cfgs:
         r = results[cfg.name]
         entry = {"name": cfg.name, "observer": cfg.observer.type, "controller": cfg.controller.type}
         entry.update(r["metrics"])
@@ -127,14 +128,14 @@ def run_comparison(cmp, out: Path, workers: int = 2, log=sys.stderr) -> list[dic
                                   cfg.simulation.duration))
         entries.append(entry)
     claims = evaluate_claims(entries)
-    (out / "comparison.json").write_text(json.dumps([_json_safe(e) for e in entries], indent=2) + "\n")
-    (out / "comparison.md").write_text(markdown(cmp, entries, claims))
+    write_text(out / "comparison.json", json.dumps([_json_safe(e) for e in entries], indent=2) + "\n")
+    write_text(out / "comparison.md", markdown(cmp, entries, claims))
     from .plots import plot_runs
 
     runs = [(cfg.name, results[cfg.name]["arrays"]) for cfg in cfgs if len(results[cfg.name]["arrays"]["t"]) > 1]
     if runs:
-        plot_runs(runs, results[cfgs[0].name]["K_minus"], out / "figure.png", cfgs[0].robot.task_axes,
-                  title=cmp.name)
+        with replacing(out / "figure.png") as tmp:
+            plot_runs(runs, results[cfgs[0].name]["K_minus"], tmp, cfgs[0].robot.task_axes, title=cmp.name)
     return entries
 
 

@@ -22,7 +22,9 @@ from hpf_pin import viz
 from hpf_pin.cli import main
 from hpf_pin.config import load_config, preset_path
 from hpf_pin.scenario import build_scenario
-from hpf_pin.screenshot import find_chromium, read_png, screenshot, screenshot_scene
+from hpf_pin.viz.shapes import tube, up_rotation
+
+from ._screenshot import find_chromium, read_png, screenshot, screenshot_scene
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # meshcat's old pyzmq import
 
@@ -151,14 +153,14 @@ def test_replay_in_a_server_carries_an_animation(chromium, server, tmp_path):
 
 def test_replay_of_continuous_joints_converts_the_logged_chart(server, tmp_path):
     """Kinova's logged q has one angle per DOF; the scene shows the arm where the log says."""
-    from hpf_pin.cli import save_run
     from hpf_pin.config import parse_config
+    from hpf_pin.runfolder import write_run
 
     from .test_manifold import kinova_config
 
     cfg = parse_config(kinova_config(0.05))
     out = tmp_path / "kinova"
-    save_run(build_scenario(cfg).run(), cfg, out, figure=False)
+    write_run(out, build_scenario(cfg).run(), cfg, figure=False)
     v = viz.open_viewer(server.zmq_url)
     try:
         scene = viz.replay(v, out, fps=200)
@@ -384,12 +386,12 @@ def test_example_robot_data_meshes_resolve():
 
 def test_up_rotation_and_task_points():
     for g in ([0, -9.8, 0], [0, 0, -9.81], [3.0, 1.0, -2.0], [0, 0, 9.81]):
-        R = viz._up_rotation(g)
+        R = up_rotation(g)
         assert np.allclose(R @ (-np.asarray(g) / np.linalg.norm(g)), [0, 0, 1])
         assert np.allclose(R.T @ R, np.eye(3))
-    V, F = viz._tube(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 0]], float), 0.1, sides=6)
+    V, F = tube(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 0]], float), 0.1, sides=6)
     assert V.shape == (18, 3) and F.shape == (24, 3) and F.max() == 17
-    assert viz._tube(np.zeros((3, 3)), 0.1) is None
+    assert tube(np.zeros((3, 3)), 0.1) is None
 
 
 def test_desired_path_of_the_preset_follows_the_wall():

@@ -5,7 +5,7 @@ one serves it (HTTP and websocket, first free port from 7000) and its ZeroMQ com
 socket (first free port from 6000) on ``--host``, 127.0.0.1 by default, so the viewer
 is reachable from elsewhere only through a port forward the user sets up.
 
-    python -m hpf_pin.meshcat_server [--host 127.0.0.1]
+    python -m hpf_pin.viz.meshcat_server [--host 127.0.0.1]
 
 prints ``zmq_url=...`` and ``web_url=...`` (one line each), then serves until killed.
 """
@@ -57,7 +57,7 @@ def _stop_with_parent(bridge, pid: int, period_ms: float = 1000.0) -> None:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m hpf_pin.meshcat_server", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m hpf_pin.viz.meshcat_server", description=__doc__.splitlines()[0])
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     p.add_argument("--zmq-url", default=None, help="ZeroMQ URL to bind (default tcp://HOST:6000 or the next free)")
     p.add_argument("--parent-pid", type=int, default=None, help="stop when this process is gone")

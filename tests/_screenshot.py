@@ -1,7 +1,8 @@
 """Screenshots of a viewer page (a meshcat URL or an exported HTML file) taken with
 headless Chromium, which renders meshcat's WebGL in software.
 
-Used by the browser tests and ``bench/screenshot_viewer.py``. Needs a ``chromium``
+Test tooling, not part of the package: used by the browser tests
+(``tests/test_viz.py``) and ``bench/screenshot_viewer.py``. Needs a ``chromium``
 (Debian package ``chromium``) or ``google-chrome`` executable on the PATH, or its path
 in the environment variable ``HPF_PIN_CHROMIUM``.
 
@@ -30,7 +31,7 @@ from typing import Optional
 
 import numpy as np
 
-from .errors import ViewerError
+from hpf_pin.errors import ViewerError
 
 __all__ = ["find_chromium", "screenshot", "screenshot_scene", "read_png", "CHROMIUM_NAMES"]
 
@@ -89,7 +90,7 @@ def screenshot_scene(zmq_url: str, out: str | Path, size: tuple[int, int] = (900
 
     ``budget_ms`` must cover loading the page: Chromium 156 never writes the screenshot
     when the budget ends before a large page (the UR5's is 10 MB) has loaded; 8000 does."""
-    from .viz import open_viewer
+    from hpf_pin.viz import open_viewer
 
     viewer = open_viewer(zmq_url)
     try:
