@@ -3,12 +3,17 @@
 Unknown keys and wrong types are errors that name the field. Shapes that depend on the
 robot (one gain per joint, one force trajectory per force dimension) are checked when
 the scenario is built (:mod:`hpf_pin.scenario`), again naming the field.
+
+A file may start with ``extends: base.yaml`` (relative to the file): its values are then
+merged over the base's (mappings recursively, lists and scalars replaced), and the base
+may extend another file in turn.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
+import os
 import re
+from pathlib import Path
 from typing import Annotated, Literal, Optional, Union
 
 import yaml
@@ -253,16 +258,71 @@ def parse_config(data: dict, base_dir: str | Path = ".", source: str = "config")
         raise ConfigError(_format_errors(err, source)) from None
 
 
-def _read_yaml(path: str | Path, overrides: Optional[dict]) -> tuple[Path, object]:
-    path = Path(path)
+def _load_yaml(path: Path) -> object:
+    """The YAML document of one file, as read (ConfigError when it cannot be)."""
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r} does not exist")
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not a text (UTF-8) file") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML: {str(exc).splitlines()[0]}") from None
+
+
+def _deep_merge(base: dict, own: dict) -> dict:
+    """``own`` over ``base``: mappings merge recursively, lists and scalars replace. A mapping
+    whose ``type`` differs from the base's replaces it (its fields belong to another kind)."""
+    out = dict(base)
+    for key, value in own.items():
+        under = out.get(key)
+        if isinstance(under, dict) and isinstance(value, dict) and not (
+                "type" in under and "type" in value and under["type"] != value["type"]):
+            out[key] = _deep_merge(under, value)
+        else:
+            out[key] = value
+    return out
+
+
+def _rebase(data: dict, base_dir: Path, own_dir: Path) -> dict:
+    """A base file's relative ``robot.urdf``, made relative to the extending file's folder."""
+    robot = data.get("robot")
+    urdf = robot.get("urdf") if isinstance(robot, dict) else None
+    if base_dir == own_dir or not isinstance(urdf, str) or Path(urdf).is_absolute():
+        return data
+    return {**data, "robot": {**robot, "urdf": os.path.relpath(base_dir / urdf, own_dir)}}
+
+
+def _extended(path: Path, data: object, chain: tuple[Path, ...]) -> object:
+    """``data`` (read from ``path``) merged over the file its ``extends:`` names, recursively.
+
+    ``chain`` holds the resolved files already on the way here (a cycle is an error).
+    """
+    if not isinstance(data, dict) or "extends" not in data:
+        return data
+    ref = data["extends"]
+    if not isinstance(ref, str) or not ref.strip():
+        raise ConfigError(f"{path}: extends: must be the path of a YAML file (relative to this one), got {ref!r}")
+    base_path = (path.parent / ref).resolve()
+    if base_path in chain:
+        loop = " -> ".join(str(p) for p in chain[chain.index(base_path):] + (base_path,))
+        raise ConfigError(f"{path}: extends: {ref!r} makes a cycle: {loop}")
+    if not base_path.is_file():
+        raise ConfigError(f"{path}: extends: {ref!r}: file {str(base_path)!r} does not exist")
+    base = _load_yaml(base_path)
+    if not isinstance(base, dict):
+        raise ConfigError(f"{path}: extends: {ref!r}: the top level of {base_path} must be a mapping, "
+                          f"got {type(base).__name__}")
+    base = _extended(base_path, base, chain + (base_path,))
+    own = {k: v for k, v in data.items() if k != "extends"}
+    return _deep_merge(_rebase(base, base_path.parent, path.resolve().parent), own)
+
+
+def _read_yaml(path: str | Path, overrides: Optional[dict]) -> tuple[Path, object]:
+    """The config mapping of a file, with its ``extends:`` bases merged in and ``overrides``
+    (``{"section.field": value}``) applied last."""
+    path = Path(path)
+    data = _extended(path, _load_yaml(path), (path.resolve(),))
     if overrides and isinstance(data, dict):
         for key, value in overrides.items():
             section, _, field = key.partition(".")
@@ -270,7 +330,7 @@ def _read_yaml(path: str | Path, overrides: Optional[dict]) -> tuple[Path, objec
                 data[section] = {}
             if not isinstance(data[section], dict):
                 raise ConfigError(f"{path}: {section}: must be a mapping, got {type(data[section]).__name__}")
-            data[section][field] = value
+            data[section] = {**data[section], field: value}
     return path, data
 
 
