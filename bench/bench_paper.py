@@ -77,7 +77,8 @@ def main() -> None:
         tm = r.timing
         print(f"{name:<22} {r.steps:>6} {r.wall_time_s:>7.2f} {tm['step_us']:>8.1f} {tm['plant_us']:>7.1f} "
               f"{tm['model_us']:>7.1f} {tm['observer_us']:>8.1f} {tm['controller_us']:>8.1f} {1e6 * bare:>8.1f} "
-              f"{tm['step_us'] / (1e6 * bare):>6.2f} {m['rms_force_error']:>8.4f} {1e3 * m['rms_position_error']:>9.4f}")
+              f"{tm['step_us'] / (1e6 * bare):>6.2f} {m['rms_force_error']:>8.4f} "
+              f"{1e3 * m['rms_position_error']:>9.4f}")
     print("per-step times in microseconds; 'model' is the nominal/kinematic terms, contact split and "
           "references of one period; 'ratio' = step / bare loop of the same Pinocchio calls.")
 

@@ -257,7 +257,8 @@ def evaluate_claims(entries: Sequence[dict]) -> list[Claim]:
                          f"{' (later: yes)' if later else ' (later: no)' if later is False else ' (neither settles)'}, "
                          f"chatter of the force error at the start {_fmt(r['chatter_force_start'], 'N')} vs "
                          f"{_fmt(r['chatter_force_steady'], 'N')} in steady state and "
-                         f"{_fmt(ref['chatter_force_start'], 'N')} for {ref['name']} (chatters: {'yes' if ch else 'no'})")
+                         f"{_fmt(ref['chatter_force_start'], 'N')} for {ref['name']} "
+                         f"(chatters: {'yes' if ch else 'no'})")
         ev = f"{ref['name']} {_settles(ref['settling_time'])}; " + "; ".join(parts)
         claims.append(Claim(3, text, "holds" if ok else "does not hold", ev))
 

@@ -65,7 +65,8 @@ def plot_runs(runs: Sequence[tuple[str, dict]], K_minus: np.ndarray, path: str |
         f"(a) position tracking ({pos_name}) [m]", "(b) force tracking [N]",
         f"(c) position error ({pos_name}) [m]", "(d) force error [N]",
         f"(e) position estimation error, joint {jn[0]} [rad]", f"(f) position estimation error, joint {jn[1]} [rad]",
-        f"(g) velocity estimation error, joint {jn[0]} [rad/s]", f"(h) velocity estimation error, joint {jn[1]} [rad/s]",
+        f"(g) velocity estimation error, joint {jn[0]} [rad/s]",
+        f"(h) velocity estimation error, joint {jn[1]} [rad/s]",
     ]
     for a_, ttl in zip(ax, titles):
         a_.set_title(ttl, fontsize=9)

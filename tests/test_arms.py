@@ -7,12 +7,9 @@ has continuous joints.
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import pinocchio as pin
 import pytest
-import yaml
 
 from hpf_pin.config import load_config, parse_config
 from hpf_pin.descriptions import find_robot, package_dirs_for

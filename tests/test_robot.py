@@ -100,7 +100,8 @@ def test_no_actuated_joint_is_rejected():
 
 def test_tree_is_rejected():
     xml = TWO_LINK.read_text().replace("</robot>", """
-      <link name="side"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+      <link name="side"><inertial><mass value="1"/>
+        <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
       <joint name="side_joint" type="revolute"><parent link="link1"/><child link="side"/>
         <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>""")
     with pytest.raises(ModelError, match="not a serial chain"):

@@ -21,6 +21,7 @@ import pytest
 from hpf_pin import viz
 from hpf_pin.cli import main
 from hpf_pin.config import load_config, preset_path
+from hpf_pin.errors import ConfigError
 from hpf_pin.scenario import build_scenario
 from hpf_pin.viz.shapes import tube, up_rotation
 
@@ -332,7 +333,7 @@ def test_live_view_draws_only_every_stride_th_period():
 
     view.finish(Result)
     assert scene.rows[-1] == 999.0 and view.frames == len(scene.rows)
-    with pytest.raises(Exception):
+    with pytest.raises(ConfigError, match="frame rate must be > 0"):
         viz.LiveView(scene, dt=1e-3, fps=0.0)
 
 
