@@ -161,6 +161,7 @@ def _short(name, duration, **sim):
     return parse_config(data, cfg.base_dir)
 
 
+@pytest.mark.slow
 def test_ur5_approaches_makes_contact_and_meets_its_bounds():
     """Issue 3 bounds (1 N, 0.5 mm, no torque above the URDF limits) over [contact + 2 s, 5 s]."""
     cfg = _short("ur5_table.yaml", 5.0)
@@ -177,6 +178,7 @@ def test_ur5_approaches_makes_contact_and_meets_its_bounds():
     assert m["max_torque_ratio"] <= 1.0 and m["torque_limit_steps"] == 0
 
 
+@pytest.mark.slow
 def test_panda_redundant_wall_meets_the_same_bounds():
     m = compute_metrics(build_scenario(_short("panda_wall.yaml", 4.0)).run())
     assert m["diverged"] is None and m["contact_time"] < 1.0

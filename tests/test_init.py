@@ -402,6 +402,7 @@ def test_seeded_search_is_deterministic():
 
 
 # ------------------------------------------------------------------ the command
+@pytest.mark.slow
 def test_cli_init_writes_and_refuses_to_overwrite(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(["init", str(TWO_LINK)]) == 0

@@ -21,6 +21,7 @@ BOUNDS = {  # config: (RMS force error [N], RMS position error [m])
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(BOUNDS))
 def test_preset_meets_its_bound(name):
     cfg = load_config(CONFIGS / name)
@@ -34,6 +35,7 @@ def test_preset_meets_its_bound(name):
     assert m["steps"] == 10000
 
 
+@pytest.mark.slow
 def test_printed_controller_sign_is_worse(paper_cfg):
     """ERRATA 2: v_c = +rho_c sgn(s^) as printed; the corrected sign is -rho_c sgn(s^)."""
     data = paper_cfg.model_dump(mode="json")

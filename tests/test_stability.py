@@ -57,6 +57,7 @@ def test_free_space_has_one_neutral_mode_per_force_direction():
     assert rep.free_space_radius < 1.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["ur5_table.yaml", "panda_wall.yaml"])
 def test_arm_presets_are_stable_and_settle(name):
     data = _preset(name, 3.0)
@@ -69,6 +70,7 @@ def test_arm_presets_are_stable_and_settle(name):
     assert np.ptp(F[tail]) < 0.05 * np.max(np.abs(res["F_d"][:, 0]))  # settled, no oscillation
 
 
+@pytest.mark.slow
 def test_paper_gains_need_their_robust_terms():
     """ERRATA 19: the printed two-link loop is linearly unstable; without sgn it bounces."""
     data = _preset("paper_two_link.yaml", 6.0)

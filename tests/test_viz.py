@@ -107,6 +107,7 @@ def run_cli(*args: str) -> int:
 
 
 # ------------------------------------------------------------- in a browser
+@pytest.mark.slow
 def test_live_view_draws_the_arm_in_chromium(chromium, server, tmp_path):
     out = tmp_path / "run"
     rc = run_cli("--out", str(out), "--viz", "--zmq-url", server.zmq_url, "--viz-rate", "30")
@@ -117,6 +118,7 @@ def test_live_view_draws_the_arm_in_chromium(chromium, server, tmp_path):
     assert_drawn(live, empty)
 
 
+@pytest.mark.slow
 def test_static_html_replay_draws_the_arm_in_chromium(chromium, server, tmp_path):
     out = tmp_path / "run"
     assert run_cli("--out", str(out)) == 0
@@ -135,6 +137,7 @@ def test_static_html_replay_draws_the_arm_in_chromium(chromium, server, tmp_path
     assert_drawn(shot, empty)
 
 
+@pytest.mark.slow
 def test_replay_in_a_server_carries_an_animation(chromium, server, tmp_path):
     out = tmp_path / "run"
     assert run_cli("--out", str(out)) == 0
@@ -183,6 +186,7 @@ def _strip_visuals(tmp_path: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_urdf_without_visuals_is_drawn_as_a_skeleton_in_chromium(chromium, server, tmp_path):
     urdf = _strip_visuals(tmp_path)
     v = viz.open_viewer(server.zmq_url)
@@ -201,6 +205,7 @@ def test_urdf_without_visuals_is_drawn_as_a_skeleton_in_chromium(chromium, serve
     assert_drawn(shot, empty)
 
 
+@pytest.mark.slow
 def test_mesh_arm_scene_is_complete_in_its_screenshot(chromium, tmp_path):
     """The UR5's COLLADA meshes (6.6 MB) come first in the server's scene; the background,
     the camera and the force arrow come after them and must still be in the screenshot."""
