@@ -53,7 +53,8 @@ def inspect_scenario(sim, urdf: str = "", stream: Optional[TextIO] = None, stabi
 def _print(rep: dict, sim, stream: TextIO) -> None:
     P = lambda *a: print(*a, file=stream)  # noqa: E731
     P(f"robot {rep['robot']}: {rep['urdf']}")
-    P(f"  n = {rep['n']} joints, task {rep['task']} {rep['task_axes']} (m = {rep['m']}), tool frame {rep['ee_frame']!r}")
+    P(f"  n = {rep['n']} joints, task {rep['task']} {rep['task_axes']} (m = {rep['m']}), "
+      f"tool frame {rep['ee_frame']!r}")
     P(f"  {'joint':<24} {'type':<24} {'lower':>8} {'upper':>8} {'effort':>8} {'mass':>8} {'nominal':>8}")
     for j in rep["joints"]:
         P(f"  {j['name']:<24} {j['type']:<24} {j['lower']:>8.3f} {j['upper']:>8.3f} {j['effort']:>8.1f} "

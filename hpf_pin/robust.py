@@ -17,7 +17,7 @@ class RobustConfig(Strict):
     """``sign``: sgn(x) (the paper); ``sat``: sat(x/phi) with boundary layer phi (ERRATA 16)."""
 
     type: Literal["sign", "sat"] = "sign"
-    phi: Union[Literal["auto"], Annotated[Num, Field(gt=0)]] = 1e-2  # boundary-layer width, in the switched signal's unit
+    phi: Union[Literal["auto"], Annotated[Num, Field(gt=0)]] = 1e-2  # boundary layer, in the switched signal's unit
 
 
 def robust_kind(cfg) -> tuple[int, float]:

@@ -26,8 +26,7 @@ from .plant import Plant
 from .robot import RobotModel
 from .schema import as_vector
 from .simulation import References, RunOptions, Simulation
-from .trajectories import (Constant, ExpRise, PiecewiseLinear, Ramp, Sine, Triangle,
-                           VectorTrajectory)
+from .trajectories import Constant, ExpRise, PiecewiseLinear, Ramp, Sine, Triangle, VectorTrajectory
 
 __all__ = ["build_scenario", "build_trajectory", "Models", "build_models"]
 

@@ -242,7 +242,7 @@ def linearise(loop: _Loop, eps: float = 1e-7) -> np.ndarray:
 def _dominant_joints(loop: _Loop, vec: np.ndarray, names: list[str], share: float = 0.2) -> list[str]:
     n = len(names)
     w = np.abs(vec[:n]) ** 2 + np.abs(vec[n:2 * n]) ** 2  # plant q and v parts
-    for (o, a, k), size, start in zip(loop.fields[2:], loop.sizes[2:], np.cumsum(loop.sizes)[1:-1]):
+    for size, start in zip(loop.sizes[2:], np.cumsum(loop.sizes)[1:-1]):
         if size == n:  # observer (or controller) state per joint
             w = w + np.abs(vec[start:start + n]) ** 2
     if w.sum() == 0:

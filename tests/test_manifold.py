@@ -17,7 +17,7 @@ from hpf_pin.environment import ContactEnvironment
 from hpf_pin.errors import ConfigError, DimensionError, ModelError
 from hpf_pin.metrics import compute_metrics
 from hpf_pin.observers import ObserverContext
-from hpf_pin.observers.nno import NNOConfig, NNObserver
+from hpf_pin.observers.nno import NNObserver, NNOConfig
 from hpf_pin.plant import Plant
 from hpf_pin.rbf import RBFConfig, rbf_for
 from hpf_pin.robot import RobotModel

@@ -24,9 +24,8 @@ from __future__ import annotations
 
 from typing import Literal
 
-
-from ..robot import ModelTerms
 from ..kernels.hybrid import hpftc_step, hpftc_torque
+from ..robot import ModelTerms
 from ..robust import robust_kind
 from ..schema import AutoGain, as_vector
 from .base import ControllerContext, Reference

@@ -32,8 +32,8 @@ from pydantic import Field
 from ..errors import ConfigError
 from ..kernels.hybrid import hybrid_reference
 from ..rbf import RBFConfig, rbf_for
-from ..robust import RobustConfig
 from ..robot import ModelTerms
+from ..robust import RobustConfig
 from ..schema import AutoGain, MatrixGain, Num, Strict, as_vector, spd_matrix
 from .base import Controller, ControllerContext, Reference
 

@@ -12,7 +12,8 @@ complement, so it runs on the same K split as every other controller here:
 with e_F = F - F_d, X^_2 = J v^ and q (-) x_d the manifold difference from the posture's
 configuration (:meth:`RobotModel.difference`; q - x_d unless a joint is continuous).
 Since F = K (X - X_e), ddF = K ddX, so K+ a_F is the task acceleration that makes the
-force error obey a PI-D law (a force PI with damping on its rate). a_n acts only in the null space J- (zero for a square J). There
+force error obey a PI-D law (a force PI with damping on its rate). a_n acts only in the null space J-
+(zero for a square J). There
 is no learning and no robust term: model errors show as steady-state errors, which
 the force integral removes in the force subspace but nothing removes in the position
 subspace. J+ and J- are computed as in :mod:`.hybrid` (damped pseudo-inverse).

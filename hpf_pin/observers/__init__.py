@@ -9,7 +9,7 @@ from pydantic import Field
 from .base import Observer, ObserverContext
 from .fd import FDConfig, FiniteDifferenceObserver
 from .hgo import HGOConfig, HighGainObserver
-from .nno import NNOConfig, NNObserver
+from .nno import NNObserver, NNOConfig
 from .oracle import OracleConfig, OracleObserver
 
 __all__ = ["Observer", "ObserverContext", "ObserverConfig", "OBSERVERS", "build_observer"]

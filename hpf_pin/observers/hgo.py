@@ -12,7 +12,8 @@ joint is continuous), and q^ advanced by q^ (+) dt dq^/dt.
 with s^2 + alpha1 s + alpha2 Hurwitz (alpha1, alpha2 > 0); the bracketed model term is
 optional (``model_term``, off by default: with a poor nominal model its error enters v^
 as a bias of about eps (alpha1/alpha2) times the acceleration error; on the paper's
-scenario, whose nominal masses are 20 to 50 % off, it makes the HGO several times worse). A high-gain observer peaks at start-up when q^(0) != q(0).
+scenario, whose nominal masses are 20 to 50 % off, it makes the HGO several times worse). A high-gain observer
+peaks at start-up when q^(0) != q(0).
 Two cures (``anti_peaking``):
 
 - ``ramp``: eps = 1/R(t), R growing linearly from 1/eps0 to 1/eps over ``t_ramp``;

@@ -38,9 +38,9 @@ import numpy as np
 from pydantic import Field
 
 from ..errors import ConfigError
+from ..kernels.nno import nno_correct, nno_model_part
 from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
-from ..kernels.nno import nno_correct, nno_model_part
 from ..robust import RobustConfig, robust_kind
 from ..schema import AutoGain, Num, Strict, Vec, as_vector
 from .base import Observer, ObserverContext
