@@ -14,43 +14,81 @@ import numpy as np
 from .errors import DivergenceError
 from .kernels.loop import diverged, over_limit
 
-__all__ = ["Recorder", "TorqueLimits", "Singularity", "DivergenceGuard", "Progress", "Timer"]
+__all__ = ["Recorder", "TorqueLimits", "DivergenceGuard", "Progress", "Timer"]
 
 
 class Recorder:
-    """The run's log: preallocated arrays of LOG_KEYS, row k written after period k."""
+    """The run's log: arrays of LOG_KEYS, row k for period k.
 
-    def __init__(self, sim, N: int):
+    Periods are kept as they come and written to the arrays a chunk at a time (the chart,
+    q (-) q^ and the manipulability are computed per chunk, vectorised); reading ``log``
+    writes what is pending first. The manipulability sqrt(det(J J^T)) warns once below
+    ``threshold``.
+    """
+
+    CHUNK = 256  # periods per write
+
+    def __init__(self, sim, N: int, threshold: float = 0.0):
         robot = sim.plant.robot
         n, m, s = robot.n, sim.env.m, sim.env.s
         shapes = {"t": (), "q": (n,), "v": (n,), "q_hat": (n,), "q_tilde": (n,), "v_hat": (n,), "tau": (n,),
                   "tau_e": (n,), "tau_cmd": (n,), "X": (m,), "X_d": (m,), "F": (s,), "F_d": (s,), "F_e": (m,),
                   "s_hat": (n,), "manipulability": ()}
-        self.log = {k: np.full((N,) + sh, np.nan) for k, sh in shapes.items()}
-        self.robot, self.plant, self.controller = robot, sim.plant, sim.controller
+        self._log = {k: np.full((N,) + sh, np.nan) for k, sh in shapes.items()}
+        self.robot, self.controller, self.threshold = robot, sim.controller, threshold
         self.warnings: list[str] = []
+        self._pending: list = []
+        self._k0 = 0  # first row of the pending periods
+        self._warned = False
 
     def __call__(self, p) -> None:
-        log, k, robot = self.log, p.k, self.robot
-        log["t"][k] = p.t
-        log["q"][k] = robot.chart(p.q)  # one chart per DOF
-        log["v"][k] = p.v
-        log["q_hat"][k] = robot.chart(p.q_hat)
-        log["q_tilde"][k] = robot.difference(p.q_hat, p.q)  # q (-) q^ [rad]
-        log["v_hat"][k] = p.v_hat
-        log["tau"][k] = p.tau
-        log["tau_cmd"][k] = p.tau_cmd
-        log["tau_e"][k] = p.tau_e
-        log["X"][k] = p.terms.X
-        log["X_d"][k] = p.ref.X_d
-        log["F"][k] = p.F
-        log["F_d"][k] = p.ref.F_d
-        log["F_e"][k] = p.F_e
-        log["s_hat"][k] = getattr(self.controller, "s_hat", np.nan)
+        self._pending.append((p, p.F_e.copy(), getattr(self.controller, "s_hat", None)))
+        if len(self._pending) >= self.CHUNK:
+            self.flush()
+
+    @property
+    def log(self) -> dict:
+        """The arrays, every period so far written."""
+        self.flush()
+        return self._log
+
+    def flush(self) -> None:
+        """Write the pending periods into the arrays."""
+        rows = self._pending
+        if not rows:
+            return
+        k0, k1 = self._k0, self._k0 + len(rows)
+        log, robot, P = self._log, self.robot, [r[0] for r in rows]
+        q, q_hat = np.array([p.q for p in P]), np.array([p.q_hat for p in P])
+        cols = {"t": [p.t for p in P], "v": [p.v for p in P], "v_hat": [p.v_hat for p in P],
+                "tau": [p.tau for p in P], "tau_cmd": [p.tau_cmd for p in P], "tau_e": [p.tau_e for p in P],
+                "X": [p.terms.X for p in P], "X_d": [p.ref.X_d for p in P], "F": [p.F for p in P],
+                "F_d": [p.ref.F_d for p in P], "F_e": [r[1] for r in rows]}
+        for key, col in cols.items():
+            log[key][k0:k1] = col
+        if rows[0][2] is not None:
+            log["s_hat"][k0:k1] = [r[2] for r in rows]
+        log["q"][k0:k1] = robot.chart(q)  # one chart per DOF
+        log["q_hat"][k0:k1] = robot.chart(q_hat)
+        if robot.nq == robot.n:
+            log["q_tilde"][k0:k1] = q - q_hat  # q (-) q^ [rad]
+        else:
+            log["q_tilde"][k0:k1] = [robot.difference(b, a) for a, b in zip(q, q_hat)]
+        J = np.array([p.terms.J for p in P])
+        w = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, 1, 2)), 0.0))
+        log["manipulability"][k0:k1] = w
+        low = np.flatnonzero(w < self.threshold)
+        if low.size and not self._warned:
+            self._warned = True
+            i = int(low[0])
+            self.warnings.append(f"near a singularity at t = {P[i].t:.3f} s: manipulability {w[i]:.2e} "
+                                 f"< {self.threshold:g}")
+        self._pending, self._k0 = [], k1
 
     def arrays(self, k: int) -> dict:
         """The first k rows of every array."""
-        return {key: a[:k] for key, a in self.log.items()}
+        self.flush()
+        return {key: a[:k] for key, a in self._log.items()}
 
 
 class TorqueLimits:
@@ -70,21 +108,6 @@ class TorqueLimits:
             self.warnings.append(f"torque limit hit at t = {t:.3f} s: joint {j + 1} asks {tau_cmd[j]:.1f} N m, "
                                  f"limit {lim[j]:g} N m" + (" (clipped)" if self.clip else " (not clipped)"))
         return np.clip(tau_cmd, -lim, lim) if self.clip else tau_cmd
-
-
-class Singularity:
-    """Logs the manipulability sqrt(det(J J^T)) and warns once below the threshold."""
-
-    def __init__(self, kinematics, threshold: float, recorder: Recorder):
-        self.kin, self.threshold, self.rec = kinematics, threshold, recorder
-        self.warned = False
-
-    def __call__(self, p) -> None:
-        w = self.rec.log["manipulability"][p.k] = self.kin.manipulability(p.terms.J)
-        if w < self.threshold and not self.warned:
-            self.warned = True
-            self.rec.warnings.append(f"near a singularity at t = {p.t:.3f} s: manipulability {w:.2e} "
-                                     f"< {self.threshold:g}")
 
 
 class DivergenceGuard:

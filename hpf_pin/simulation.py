@@ -201,10 +201,9 @@ class Simulation:
 
         self.reset()
         N = int(round((self.duration if duration is None else duration) / self.dt))
-        rec = hk.Recorder(self, N)
+        rec = hk.Recorder(self, N, self.singularity_threshold)
         limits = hk.TorqueLimits(self.effort_limit, self.clip_torque, rec.warnings)
-        chain = [rec, hk.Singularity(self.kinematics, self.singularity_threshold, rec),
-                 hk.DivergenceGuard(self.plant, self.max_velocity, self.dt)]
+        chain = [rec, hk.DivergenceGuard(self.plant, self.max_velocity, self.dt)]
         if on_step is not None:
             chain.append(lambda p: on_step(p.k, rec.log))
         chain += list(hooks)
@@ -227,6 +226,7 @@ class Simulation:
         except KeyboardInterrupt:
             interrupted = True  # rows before step k are complete
         finally:
+            rec.flush()
             if bar is not None:
                 bar.close(k)
             if timer is not None:
