@@ -8,12 +8,13 @@ The public API: load a config, build the closed loop, run it, measure it.
 """
 
 from .config import ScenarioConfig, load_config, parse_config, preset_path
-from .controllers import CONTROLLERS, Controller, Reference
+from .controllers import Controller, Reference
 from .environment import ContactEnvironment
 from .errors import ConfigError, DivergenceError, FrameNotFound, HpfPinError, ModelError
 from .init import InitResult, scenario_for, write_config
+from .methods import CONTROLLERS, OBSERVERS
 from .metrics import compute_metrics
-from .observers import OBSERVERS, Observer
+from .observers import Observer
 from .plant import Plant
 from .rbf import RBFNetwork
 from .robot import ModelTerms, RobotModel

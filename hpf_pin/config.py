@@ -16,13 +16,12 @@ import re
 from pathlib import Path
 from typing import Annotated, Literal, Optional, Union
 
+import numpy as np
 import yaml
-from pydantic import Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from .controllers import ControllerConfig
 from .errors import ConfigError
-from .observers import ObserverConfig
-from .perturbation import Perturbation
+from .methods import ControllerConfig, ObserverConfig
 from .schema import Gain, Num, Strict, Vec
 
 __all__ = [
@@ -36,9 +35,58 @@ __all__ = [
     "PRESETS",
     "preset_path",
     "TrajectorySpec",
+    "Perturbation",
+    "LinkEdit",
+    "JointEdit",
 ]
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+
+
+# ------------------------------------------------------------ the nominal model
+def _vec3(v):
+    if v is None:
+        return v
+    a = np.asarray(v, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"must be 3 finite numbers, got {v!r}")
+    return tuple(float(x) for x in a)
+
+
+class LinkEdit(BaseModel):
+    """Changes to one link's inertial block. Absolute values win over scales and shifts."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    mass: Optional[float] = Field(None, gt=0)  # [kg]
+    mass_scale: Optional[float] = Field(None, gt=0)  # [-]
+    com: Optional[tuple[float, float, float]] = None  # [m], in the link frame
+    com_shift: Optional[tuple[float, float, float]] = None  # [m], added to the COM
+    inertia_scale: Optional[float] = Field(None, ge=0)  # [-], scales the rotational inertia
+
+    _v3 = field_validator("com", "com_shift", mode="before")(classmethod(lambda cls, v: _vec3(v)))
+
+
+class JointEdit(BaseModel):
+    """Changes to one joint's origin (a kinematic perturbation)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    xyz: Optional[tuple[float, float, float]] = None  # [m], in the parent link frame
+    xyz_shift: Optional[tuple[float, float, float]] = None  # [m]
+
+    _v3 = field_validator("xyz", "xyz_shift", mode="before")(classmethod(lambda cls, v: _vec3(v)))
+
+
+class Perturbation(BaseModel):
+    """Per-link and per-joint edits; ``all_links`` applies first, then ``links``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    all_links: Optional[LinkEdit] = None
+    links: dict[str, LinkEdit] = Field(default_factory=dict)
+    joints: dict[str, JointEdit] = Field(default_factory=dict)
+
+    def is_identity(self) -> bool:
+        return self.all_links is None and not self.links and not self.joints
+
 
 
 # ------------------------------------------------------------ trajectories

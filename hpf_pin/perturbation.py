@@ -9,58 +9,12 @@ model from the edited text.
 from __future__ import annotations
 
 import io
-from typing import Optional
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from .errors import ConfigError, ModelError
 
-__all__ = ["LinkEdit", "JointEdit", "Perturbation", "perturb_urdf"]
-
-
-def _vec3(v):
-    if v is None:
-        return v
-    a = np.asarray(v, dtype=float)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"must be 3 finite numbers, got {v!r}")
-    return tuple(float(x) for x in a)
-
-
-class LinkEdit(BaseModel):
-    """Changes to one link's inertial block. Absolute values win over scales and shifts."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    mass: Optional[float] = Field(None, gt=0)  # [kg]
-    mass_scale: Optional[float] = Field(None, gt=0)  # [-]
-    com: Optional[tuple[float, float, float]] = None  # [m], in the link frame
-    com_shift: Optional[tuple[float, float, float]] = None  # [m], added to the COM
-    inertia_scale: Optional[float] = Field(None, ge=0)  # [-], scales the rotational inertia
-
-    _v3 = field_validator("com", "com_shift", mode="before")(classmethod(lambda cls, v: _vec3(v)))
-
-
-class JointEdit(BaseModel):
-    """Changes to one joint's origin (a kinematic perturbation)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    xyz: Optional[tuple[float, float, float]] = None  # [m], in the parent link frame
-    xyz_shift: Optional[tuple[float, float, float]] = None  # [m]
-
-    _v3 = field_validator("xyz", "xyz_shift", mode="before")(classmethod(lambda cls, v: _vec3(v)))
-
-
-class Perturbation(BaseModel):
-    """Per-link and per-joint edits; ``all_links`` applies first, then ``links``."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    all_links: Optional[LinkEdit] = None
-    links: dict[str, LinkEdit] = Field(default_factory=dict)
-    joints: dict[str, JointEdit] = Field(default_factory=dict)
-
-    def is_identity(self) -> bool:
-        return self.all_links is None and not self.links and not self.joints
+__all__ = ["perturb_urdf"]
 
 
 def _load(xml: str):
@@ -73,7 +27,7 @@ def _load(xml: str):
         raise ModelError(f"URDF does not parse: {exc}") from None
 
 
-def _edit_link(link, edit: LinkEdit) -> None:
+def _edit_link(link, edit) -> None:
     inertial = link.inertial
     if inertial is None:
         return
@@ -91,7 +45,7 @@ def _edit_link(link, edit: LinkEdit) -> None:
         inertial.inertia = np.asarray(inertial.inertia, dtype=float) * edit.inertia_scale
 
 
-def perturb_urdf(xml: str, perturbation: Perturbation) -> str:
+def perturb_urdf(xml: str, perturbation) -> str:
     """Return the URDF text with ``perturbation`` applied."""
     if perturbation.is_identity():
         return xml

@@ -12,16 +12,14 @@ scaling and offset. Centre layouts:
 
 from __future__ import annotations
 
-from typing import Literal, Optional, Sequence, Union
+from typing import Optional, Sequence
 
 import numpy as np
-from pydantic import Field
 
 from .errors import ConfigError
 from .kernels.common import rbf_features
-from .schema import Num, Strict
 
-__all__ = ["RBFNetwork", "RBFConfig", "build_rbf", "rbf_for"]
+__all__ = ["RBFNetwork", "build_rbf", "rbf_for"]
 
 
 class RBFNetwork:
@@ -81,26 +79,7 @@ class RBFNetwork:
 # ------------------------------------------------------------------ config
 
 
-class RBFConfig(Strict):
-    """Layout of a network on the input (q, v) of 2n values.
-
-    ``diagonal`` uses ``range`` for every input (the paper: 20 nodes, [-5, 5], width 0.5).
-    The other layouts normalise q over ``q_ranges`` (``limits`` = the URDF joint limits;
-    [-pi, pi], the range of its angle, for a continuous joint) and v over ``v_range``
-    [rad/s], and take ``width`` in normalised units. q is the chart: one value per DOF.
-    """
-
-    layout: Literal["diagonal", "ranges", "random", "grid"] = "diagonal"
-    nodes: int = Field(20, ge=1)
-    width: Num = Field(0.5, gt=0)
-    range: tuple[Num, Num] = (-5.0, 5.0)
-    q_ranges: Union[Literal["limits", "auto"], list[tuple[Num, Num]]] = "limits"
-    v_range: Union[Literal["auto"], tuple[Num, Num], list[tuple[Num, Num]]] = (-2.0, 2.0)
-    per_input: int = Field(3, ge=2)
-    seed: int = 0
-
-
-def build_rbf(cfg: RBFConfig, lower: np.ndarray, upper: np.ndarray, field: str) -> RBFNetwork:
+def build_rbf(cfg, lower: np.ndarray, upper: np.ndarray, field: str) -> RBFNetwork:
     """The network for inputs (q, v) of an arm with joint limits [lower, upper] (n,) [rad]."""
     n = len(lower)
     if cfg.layout == "diagonal":
@@ -125,7 +104,7 @@ def build_rbf(cfg: RBFConfig, lower: np.ndarray, upper: np.ndarray, field: str) 
                                   layout=cfg.layout, seed=cfg.seed, per_input=cfg.per_input)
 
 
-def rbf_for(cfg: RBFConfig, robot, field: str) -> RBFNetwork:
+def rbf_for(cfg, robot, field: str) -> RBFNetwork:
     """The network of ``cfg`` on the inputs (chart(q), v) of ``robot`` (a RobotModel), within
     its joint limits in the chart (:meth:`RobotModel.position_limits`: [-pi, pi] for a
     continuous joint)."""

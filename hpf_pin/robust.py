@@ -2,22 +2,20 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import NamedTuple
 
 import numpy as np
-from pydantic import Field
 
 from .kernels.common import SAT, SIGN, robust_switch
-from .schema import Num, Strict
 
-__all__ = ["RobustConfig", "switch", "robust_kind"]
+__all__ = ["Robust", "switch", "robust_kind"]
 
 
-class RobustConfig(Strict):
+class Robust(NamedTuple):
     """``sign``: sgn(x) (the paper); ``sat``: sat(x/phi) with boundary layer phi (ERRATA 16)."""
 
-    type: Literal["sign", "sat"] = "sign"
-    phi: Union[Literal["auto"], Annotated[Num, Field(gt=0)]] = 1e-2  # boundary layer, in the switched signal's unit
+    type: str = "sign"
+    phi: float = 1e-2  # boundary-layer width, in the unit of the switched signal
 
 
 def robust_kind(cfg) -> tuple[int, float]:

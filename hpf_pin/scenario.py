@@ -17,10 +17,11 @@ import numpy as np
 
 from .autogains import resolve_auto
 from .config import ScenarioConfig
-from .controllers import ControllerContext, build_controller
+from .controllers import ControllerContext
 from .environment import ContactEnvironment
 from .errors import ConfigError
-from .observers import ObserverContext, build_observer
+from .methods import build_controller, build_observer
+from .observers import ObserverContext
 from .perturbation import perturb_urdf
 from .plant import Plant
 from .robot import RobotModel

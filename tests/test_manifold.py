@@ -15,11 +15,11 @@ from hpf_pin.config import parse_config
 from hpf_pin.descriptions import find_robot
 from hpf_pin.environment import ContactEnvironment
 from hpf_pin.errors import ConfigError, DimensionError, ModelError
+from hpf_pin.methods import NNOConfig, RBFConfig
 from hpf_pin.metrics import compute_metrics
 from hpf_pin.observers import ObserverContext
-from hpf_pin.observers.nno import NNObserver, NNOConfig
 from hpf_pin.plant import Plant
-from hpf_pin.rbf import RBFConfig, rbf_for
+from hpf_pin.rbf import rbf_for
 from hpf_pin.robot import RobotModel
 from hpf_pin.scenario import build_scenario
 
@@ -239,7 +239,7 @@ def test_nno_observes_a_continuous_joint_as_a_revolute_one(case):
     dt, out = 1e-3, []
     for robot in _pair(AXES["aligned"]):
         plant = Plant(robot, _far_plane(), robot.from_chart(theta0), V0 if case == "wrap" else 0.3 * V0)
-        obs = NNObserver(cfg, ObserverContext(robot, dt, plant.q))
+        obs = cfg.build(ObserverContext(robot, dt, plant.q))
         est, err = [], []
         for k in range(1500):
             q, _ = plant.measure()

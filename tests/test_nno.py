@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hpf_pin.environment import ContactEnvironment
-from hpf_pin.observers import ObserverContext, build_observer
-from hpf_pin.observers.nno import NNOConfig
+from hpf_pin.methods import NNOConfig, build_observer
+from hpf_pin.observers import ObserverContext
 from hpf_pin.plant import Plant
 
 DT = 1e-3

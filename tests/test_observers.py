@@ -12,7 +12,8 @@ import pytest
 
 from hpf_pin.config import CONFIG_DIR, parse_config
 from hpf_pin.errors import ConfigError
-from hpf_pin.observers import ObserverContext, build_observer
+from hpf_pin.methods import build_observer
+from hpf_pin.observers import ObserverContext
 from hpf_pin.robot import ModelTerms
 from hpf_pin.scenario import build_models
 

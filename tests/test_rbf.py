@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from hpf_pin.errors import ConfigError
-from hpf_pin.rbf import RBFConfig, RBFNetwork, build_rbf
+from hpf_pin.methods import RBFConfig
+from hpf_pin.rbf import RBFNetwork, build_rbf
 
 
 def test_features_are_the_squared_norm_gaussian():

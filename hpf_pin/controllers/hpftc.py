@@ -22,24 +22,24 @@ which the paper leaves inside the learned D_c2), and a null-space posture gain `
 
 from __future__ import annotations
 
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any
 
+from ..arrays import as_vector
 from ..kernels.hybrid import hpftc_step, hpftc_torque
 from ..robot import ModelTerms
 from ..robust import robust_kind
-from ..schema import AutoGain, as_vector
 from .base import ControllerContext, Reference
-from .hybrid import RBFGains, RBFHybridController, SlidingTerms
+from .hybrid import RBFHybridController, RBFParams, SlidingTerms
 
-__all__ = ["HPFTCConfig", "HPFTC"]
+__all__ = ["HPFTCParams", "HPFTC"]
 
 
-class HPFTCConfig(RBFGains):
-    """Gains of the HPFTC; defaults are the paper's Sect. 5.1 (K_pp, K_fp, K_d, gamma = Gamma_c^-1
-    with the paper's Gamma = 0.2 I, robust, rbf: see RBFGains)."""
+@dataclass(frozen=True)
+class HPFTCParams(RBFParams):
+    """HPFTC's gains; defaults are the paper's Sect. 5.1."""
 
-    type: Literal["hpftc"] = "hpftc"
-    rho: AutoGain = 50.0  # rho_c [N m]
+    rho: Any = 50.0  # rho_c [N m]
 
 
 class HPFTC(RBFHybridController):
@@ -49,7 +49,7 @@ class HPFTC(RBFHybridController):
     robust_fields = ("rho",)
     learning_fields = ("gamma",)
 
-    def _init(self, cfg: HPFTCConfig, ctx: ControllerContext) -> None:
+    def _init(self, cfg: HPFTCParams, ctx: ControllerContext) -> None:
         self.rho = as_vector(cfg.rho, self.n, "controller.rho")
         self._kind, self._phi = robust_kind(cfg.robust)
 

@@ -24,33 +24,41 @@ value per DOF): q - x_d, wrapped to [-pi, pi] for a continuous joint.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
-from pydantic import Field
 
+from ..arrays import as_vector, spd_matrix
 from ..errors import ConfigError
 from ..kernels.hybrid import hybrid_reference
-from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
-from ..robust import RobustConfig
-from ..schema import AutoGain, MatrixGain, Num, Strict, as_vector, spd_matrix
+from ..robust import Robust
 from .base import Controller, ControllerContext, Reference
 
-__all__ = ["HybridGains", "HybridReference", "SlidingTerms", "HybridController", "positive_vector",
-           "nonnegative_vector", "RBFGains", "RBFHybridController"]
+__all__ = ["HybridParams", "HybridReference", "SlidingTerms", "HybridController", "positive_vector",
+           "nonnegative_vector", "RBFParams", "RBFHybridController"]
 
 
-class HybridGains(Strict):
-    """The gains every sliding-variable controller shares; defaults are the paper's Sect. 5.1."""
+@dataclass(frozen=True)
+class HybridParams:
+    """The gains every sliding-variable controller shares (scalars, one per component, or a matrix K_d)."""
 
-    type: str  # each controller narrows this to its own Literal
-    K_pp: AutoGain = 25.0  # position error gain [1/s]
-    K_fp: AutoGain = 100.0  # force error gain [1/s]
-    K_d: MatrixGain = 200.0  # damping on s^ [N m s/rad]: scalar, per joint, or SPD (n x n) (K_v in the baselines)
-    damping: Num = Field(0.0, ge=0)  # damped least squares for J+ [m]
-    jdot_feedforward: bool = False  # add -J+ dJ v^ to ddq_r
-    K_np: AutoGain = 0.0  # null-space posture gain [1/s]; 0 is the paper's J- e^_x2 term
+    K_pp: Any = 25.0  # position error gain [1/s]
+    K_fp: Any = 100.0  # force error gain [1/s]
+    K_d: Any = 200.0  # damping on s^ [N m s/rad]: scalar, per joint, or SPD (n x n) (K_v in the baselines)
+    damping: Any = 0.0  # damped least squares for J+ [m]
+    jdot_feedforward: Any = False  # add -J+ dJ v^ to ddq_r
+    K_np: Any = 0.0  # null-space posture gain [1/s]; 0 is the paper's J- e^_x2 term
+
+
+@dataclass(frozen=True)
+class RBFParams(HybridParams):
+    """HybridParams plus the RBF network, its weight-law factor and a robust switch."""
+
+    gamma: Any = 5.0  # the weight law's factor (Gamma^-1 in the paper's notation)
+    robust: Any = Robust()
+    rbf: Any = None  # the RBFNetwork on (chart(q), v); None: none given
 
 
 class SlidingTerms(NamedTuple):
@@ -178,21 +186,13 @@ class HybridController(Controller):
         raise NotImplementedError
 
 
-class RBFGains(HybridGains):
-    """HybridGains plus an RBF network on (q, v^), its weight-law factor and a robust switch."""
-
-    gamma: Num = Field(5.0, ge=0)  # the weight law's factor (Gamma^-1 in the paper's notation)
-    robust: RobustConfig = RobustConfig()
-    rbf: RBFConfig = RBFConfig()
-
-
 class RBFHybridController(HybridController):
     """Base of the RBF-network controllers. State: the weights W^ (N x n)."""
 
     _state_attrs = ("W", "s_hat")
 
-    def __init__(self, cfg: RBFGains, ctx: ControllerContext):
-        self.net = rbf_for(cfg.rbf, ctx.nominal, "controller.rbf")
+    def __init__(self, cfg: RBFParams, ctx: ControllerContext):
+        self.net = cfg.rbf
         self.gamma = float(cfg.gamma)
         super().__init__(cfg, ctx)
 

@@ -24,29 +24,28 @@ along the force direction when F < F_d; and the bound grows while s^ != 0.
 
 from __future__ import annotations
 
-from typing import Literal, Optional
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from pydantic import Field
 
 from ..robot import ModelTerms
 from ..robust import switch
-from ..schema import Gain, Num
 from .base import ControllerContext, Reference
-from .hybrid import RBFGains, RBFHybridController, SlidingTerms, nonnegative_vector
+from .hybrid import RBFHybridController, RBFParams, SlidingTerms, nonnegative_vector
 
-__all__ = ["IHPFCConfig", "IHPFC"]
+__all__ = ["IHPFCParams", "IHPFC"]
 
 
-class IHPFCConfig(RBFGains):
-    """Gains of the IHPFC reconstruction (K_pp, K_fp, K_d, gamma, robust, rbf: see RBFGains)."""
+@dataclass(frozen=True)
+class IHPFCParams(RBFParams):
+    """IHPFC's gains (reconstruction)."""
 
-    type: Literal["ihpfc"] = "ihpfc"
-    K_f: Gain = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
-    kappa: Num = Field(0.0, ge=0)  # e-modification [s/rad]
-    delta0: Num = Field(0.0, ge=0)  # delta^(0) [N m]
-    gamma_delta: Num = Field(50.0, ge=0)  # rate of the bound [N m / rad]
-    delta_max: Optional[Num] = Field(None, gt=0)  # cap of delta^ [N m]; None: no cap
+    K_f: Any = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
+    kappa: Any = 0.0  # e-modification [s/rad]
+    delta0: Any = 0.0  # delta^(0) [N m]
+    gamma_delta: Any = 50.0  # rate of the bound [N m / rad]
+    delta_max: Any = None  # cap of delta^ [N m]; None: no cap
 
 
 class IHPFC(RBFHybridController):
@@ -57,7 +56,7 @@ class IHPFC(RBFHybridController):
     learning_fields = ("gamma",)
     _state_attrs = ("W", "s_hat", "delta")
 
-    def _init(self, cfg: IHPFCConfig, ctx: ControllerContext) -> None:
+    def _init(self, cfg: IHPFCParams, ctx: ControllerContext) -> None:
         self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")
         self.kappa = float(cfg.kappa)
         self.gamma_delta = float(cfg.gamma_delta)

@@ -27,33 +27,33 @@ tr(W~^T F_W^-1 W~) / 2 + tr(V~^T G_V^-1 V~) / 2, and -v opposes s^.
 
 from __future__ import annotations
 
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from pydantic import Field
 
+from ..arrays import as_vector
 from ..robot import ModelTerms
-from ..schema import Gain, Num, as_vector
 from .base import ControllerContext, Reference
-from .hybrid import HybridController, HybridGains, SlidingTerms, nonnegative_vector
+from .hybrid import HybridController, HybridParams, SlidingTerms, nonnegative_vector
 
-__all__ = ["NNAHPFCConfig", "NNAHPFC"]
+__all__ = ["NNAHPFCParams", "NNAHPFC"]
 
 
-class NNAHPFCConfig(HybridGains):
-    """Gains of the NNAHPFC reconstruction (K_pp, K_fp, K_d: see HybridGains)."""
+@dataclass(frozen=True)
+class NNAHPFCParams(HybridParams):
+    """NNAHPFC's gains (reconstruction)."""
 
-    type: Literal["nnahpfc"] = "nnahpfc"
-    K_f: Gain = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
-    hidden: int = Field(10, ge=1)  # hidden sigmoid nodes L
-    F_W: Num = Field(5.0, ge=0)  # output-layer rate
-    G_V: Num = Field(5.0, ge=0)  # hidden-layer rate
-    kappa: Num = Field(0.0, ge=0)  # e-modification [s/rad]
-    K_z: Num = Field(0.0, ge=0)  # robust gain [N m s/rad]
-    Z_B: Num = Field(10.0, ge=0)  # bound of the ideal weights ||Z||_F
-    input_scale: Gain = 1.0  # c, per input of (q, v^, dq_r, ddq_r) or one for all
-    v_init: Num = Field(0.1, ge=0)  # V^(0) uniform in +-v_init
-    seed: int = 0
+    K_f: Any = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
+    hidden: Any = 10  # hidden sigmoid nodes L
+    F_W: Any = 5.0  # output-layer rate
+    G_V: Any = 5.0  # hidden-layer rate
+    kappa: Any = 0.0  # e-modification [s/rad]
+    K_z: Any = 0.0  # robust gain [N m s/rad]
+    Z_B: Any = 10.0  # bound of the ideal weights ||Z||_F
+    input_scale: Any = 1.0  # c, per input of (q, v^, dq_r, ddq_r) or one for all
+    v_init: Any = 0.1  # V^(0) uniform in +-v_init
+    seed: Any = 0
 
 
 class NNAHPFC(HybridController):
@@ -64,7 +64,7 @@ class NNAHPFC(HybridController):
     learning_fields = ("F_W", "G_V")
     _state_attrs = ("W", "V", "s_hat")
 
-    def _init(self, cfg: NNAHPFCConfig, ctx: ControllerContext) -> None:
+    def _init(self, cfg: NNAHPFCParams, ctx: ControllerContext) -> None:
         n = self.n
         self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")
         self.c = as_vector(cfg.input_scale, 4 * n, "controller.input_scale")

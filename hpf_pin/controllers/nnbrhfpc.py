@@ -18,27 +18,27 @@ opposes s^; tau has +W^^T h, so the gradient part of the law is -Gamma h s^T).
 
 from __future__ import annotations
 
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from pydantic import Field
 
+from ..arrays import as_vector
 from ..robot import ModelTerms
 from ..robust import switch
-from ..schema import Gain, Num, as_vector
 from .base import ControllerContext, Reference
-from .hybrid import RBFGains, RBFHybridController, SlidingTerms, nonnegative_vector
+from .hybrid import RBFHybridController, RBFParams, SlidingTerms, nonnegative_vector
 
-__all__ = ["NNBRHFPCConfig", "NNBRHFPC"]
+__all__ = ["NNBRHFPCParams", "NNBRHFPC"]
 
 
-class NNBRHFPCConfig(RBFGains):
-    """Gains of the NNBRHFPC reconstruction (K_pp, K_fp, K_d, gamma, robust, rbf: see RBFGains)."""
+@dataclass(frozen=True)
+class NNBRHFPCParams(RBFParams):
+    """NNBRHFPC's gains (reconstruction)."""
 
-    type: Literal["nnbrhfpc"] = "nnbrhfpc"
-    K_f: Gain = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
-    sigma: Num = Field(0.0, ge=0)  # sigma-modification [1/s]
-    rho: Gain = 50.0  # fixed robust bound [N m]
+    K_f: Any = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
+    sigma: Any = 0.0  # sigma-modification [1/s]
+    rho: Any = 50.0  # fixed robust bound [N m]
 
 
 class NNBRHFPC(RBFHybridController):
@@ -48,7 +48,7 @@ class NNBRHFPC(RBFHybridController):
     robust_fields = ("rho",)
     learning_fields = ("gamma",)
 
-    def _init(self, cfg: NNBRHFPCConfig, ctx: ControllerContext) -> None:
+    def _init(self, cfg: NNBRHFPCParams, ctx: ControllerContext) -> None:
         self.K_f = nonnegative_vector(cfg.K_f, self.s, "controller.K_f")
         self.rho = as_vector(cfg.rho, self.n, "controller.rho")
         self.sigma = float(cfg.sigma)

@@ -21,32 +21,32 @@ subspace. J+ and J- are computed as in :mod:`.hybrid` (damped pseudo-inverse).
 
 from __future__ import annotations
 
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from pydantic import Field
 
+from ..arrays import as_vector
 from ..errors import ConfigError
 from ..linalg import damped_pinv
 from ..robot import ModelTerms
-from ..schema import Gain, Num, Strict, as_vector
 from .base import Controller, ControllerContext, Reference
 
-__all__ = ["RaibertCraigConfig", "RaibertCraig"]
+__all__ = ["RaibertCraigParams", "RaibertCraig"]
 
 
-class RaibertCraigConfig(Strict):
-    """Gains: a critically damped 25 rad/s position loop and force loop by default."""
+@dataclass(frozen=True)
+class RaibertCraigParams:
+    """Raibert-Craig's gains."""
 
-    type: Literal["raibert_craig"] = "raibert_craig"
-    K_p: Gain = 625.0  # position stiffness [1/s^2]
-    K_v: Gain = 50.0  # position damping [1/s]
-    K_Fp: Gain = 625.0  # force error gain [1/s^2]
-    K_Fv: Gain = 50.0  # force rate gain [1/s]
-    K_Fi: Gain = 2000.0  # force integral gain [1/s^3]; Hurwitz needs K_Fv K_Fp > K_Fi
-    K_np: Gain = 100.0  # null-space posture stiffness [1/s^2]
-    K_nv: Gain = 20.0  # null-space posture damping [1/s]
-    damping: Num = Field(0.0, ge=0)  # damped least squares for J+ [m]
+    K_p: Any = 625.0  # position stiffness [1/s^2]
+    K_v: Any = 50.0  # position damping [1/s]
+    K_Fp: Any = 625.0  # force error gain [1/s^2]
+    K_Fv: Any = 50.0  # force rate gain [1/s]
+    K_Fi: Any = 2000.0  # force integral gain [1/s^3]; Hurwitz needs K_Fv K_Fp > K_Fi
+    K_np: Any = 100.0  # null-space posture stiffness [1/s^2]
+    K_nv: Any = 20.0  # null-space posture damping [1/s]
+    damping: Any = 0.0  # damped least squares for J+ [m]
 
 
 class RaibertCraig(Controller):
@@ -56,7 +56,7 @@ class RaibertCraig(Controller):
     state_fields = (("int_e_F", "v"),)
     _state_attrs = ("int_e_F",)
 
-    def __init__(self, cfg: RaibertCraigConfig, ctx: ControllerContext):
+    def __init__(self, cfg: RaibertCraigParams, ctx: ControllerContext):
         env = ctx.env
         n, m, s = ctx.nominal.n, env.m, env.s
         self.cfg, self.dt, self.n, self.robot = cfg, ctx.dt, n, ctx.nominal

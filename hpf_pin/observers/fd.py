@@ -10,23 +10,23 @@ dt/2 + 1/(2 pi f_c). No model is used; q^ is the measured q.
 
 from __future__ import annotations
 
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from pydantic import Field
 
-from ..schema import Num, Strict, Vec, as_vector
+from ..arrays import as_vector
 from .base import Observer, ObserverContext
 
-__all__ = ["FDConfig", "FiniteDifferenceObserver"]
+__all__ = ["FDParams", "FiniteDifferenceObserver"]
 
 
-class FDConfig(Strict):
-    """Cut-off of the low-pass; ``cutoff`` >= the Nyquist frequency means no filtering."""
+@dataclass(frozen=True)
+class FDParams:
+    """The filtered finite difference's cut-off and initial estimate."""
 
-    type: Literal["fd"] = "fd"
-    cutoff: Num = Field(50.0, gt=0)  # f_c [Hz]
-    v_hat0: Vec | None = None  # [rad/s]; default: zero
+    cutoff: Any = 50.0  # f_c [Hz]
+    v_hat0: Any = None  # [rad/s]; default: zero
 
 
 class FiniteDifferenceObserver(Observer):
@@ -36,7 +36,7 @@ class FiniteDifferenceObserver(Observer):
     state_fields = (("q_prev", "q"), ("v_hat", "v"))
     _state_attrs = ("q_prev", "v_hat", "_first")
 
-    def __init__(self, cfg: FDConfig, ctx: ObserverContext):
+    def __init__(self, cfg: FDParams, ctx: ObserverContext):
         n = ctx.nominal.n
         self.robot = ctx.nominal
         self.cfg = cfg

@@ -28,45 +28,45 @@ which is checked at construction for the final eps.
 
 from __future__ import annotations
 
-from typing import Literal, Optional, Union
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
-from pydantic import Field
 
+from ..arrays import as_vector
 from ..errors import ConfigError
 from ..robot import ModelTerms
-from ..schema import Gain, Num, Strict, Vec, as_vector
 from .base import Observer, ObserverContext
 
-__all__ = ["HGOConfig", "HighGainObserver", "GainRamp", "EstimateSaturation"]
+__all__ = ["HGOParams", "HighGainObserver", "GainRamp", "EstimateSaturation"]
 
 
-class GainRamp(Strict):
+class GainRamp(NamedTuple):
     """eps = 1/R(t), R rising linearly from 1/eps0 to 1/eps over t_ramp [s]."""
 
-    type: Literal["ramp"] = "ramp"
-    eps0: Num = Field(0.1, gt=0)  # [s] initial eps (small gain)
-    t_ramp: Num = Field(1.0, gt=0)  # [s]
+    type: str = "ramp"
+    eps0: float = 0.1  # [s] initial eps (small gain)
+    t_ramp: float = 1.0  # [s]
 
 
-class EstimateSaturation(Strict):
+class EstimateSaturation(NamedTuple):
     """The estimate leaving the observer is clipped to +-v_max [rad/s]."""
 
-    type: Literal["saturation"] = "saturation"
-    v_max: Gain = 5.0  # [rad/s], per joint or one for all
+    type: str = "saturation"
+    v_max: Any = 5.0  # [rad/s], per joint or one for all
 
 
-class HGOConfig(Strict):
-    """Gains of the HGO; defaults are the typical alpha1 = 9, alpha2 = 6, eps = 0.01, no model term."""
+@dataclass(frozen=True)
+class HGOParams:
+    """The HGO's gains (scalars or one per joint) and options."""
 
-    type: Literal["hgo"] = "hgo"
-    alpha1: Gain = 9.0  # [-]
-    alpha2: Gain = 6.0  # [-]
-    eps: Num = Field(0.01, gt=0)  # [s] final eps
-    model_term: bool = False  # add M0^-1 (tau - tau_e - C0 v^ - G0)
-    anti_peaking: Optional[Union[GainRamp, EstimateSaturation]] = Field(None, discriminator="type")
-    q_hat0: Vec | None = None  # [rad] one per DOF (a continuous joint's angle); default: the measured q(0)
-    v_hat0: Vec | None = None  # [rad/s]; default: zero
+    alpha1: Any = 9.0  # [-]
+    alpha2: Any = 6.0  # [-]
+    eps: Any = 0.01  # [s] final eps
+    model_term: Any = False  # add M0^-1 (tau - tau_e - C0 v^ - G0)
+    anti_peaking: Any = None
+    q_hat0: Any = None  # [rad] one per DOF (a continuous joint's angle); default: the measured q(0)
+    v_hat0: Any = None  # [rad/s]; default: zero
 
 
 class HighGainObserver(Observer):
@@ -76,7 +76,7 @@ class HighGainObserver(Observer):
     state_fields = (("q_hat", "q"), ("v_hat", "v"))
     _state_attrs = ("q_hat", "v_hat", "k", "_v_out")
 
-    def __init__(self, cfg: HGOConfig, ctx: ObserverContext):
+    def __init__(self, cfg: HGOParams, ctx: ObserverContext):
         n = ctx.nominal.n
         self.robot = robot = ctx.nominal
         self.cfg = cfg

@@ -32,38 +32,37 @@ The -K1 x^2 term stays, so the error dynamics keep the damping of Eq. (19).
 
 from __future__ import annotations
 
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from pydantic import Field
 
+from ..arrays import as_vector
 from ..errors import ConfigError
 from ..kernels.nno import nno_correct, nno_model_part
-from ..rbf import RBFConfig, rbf_for
 from ..robot import ModelTerms
-from ..robust import RobustConfig, robust_kind
-from ..schema import AutoGain, Num, Strict, Vec, as_vector
+from ..robust import Robust, robust_kind
 from .base import Observer, ObserverContext
 
-__all__ = ["NNOConfig", "NNObserver"]
+__all__ = ["NNOParams", "NNObserver"]
 
 
-class NNOConfig(Strict):
-    """Gains of the NNO; defaults are the paper's Sect. 5.1."""
+@dataclass(frozen=True)
+class NNOParams:
+    """The NNO's gains and options (see NNObserver); defaults are the paper's Sect. 5.1."""
 
-    type: Literal["nno"] = "nno"
-    K1: AutoGain = 10.0  # [1/s]
-    K2: AutoGain = 400.0  # [1/s^2]
-    gamma: Num = Field(5.0, ge=0)  # Gamma_o^-1 (the paper's Gamma = 0.2 I)
-    psi_M: Num = Field(1e-8, ge=0)  # bound of ||Delta M|| [kg m^2]
-    rho: AutoGain = 50.0  # rho_o [rad/s^2]
-    robust: RobustConfig = RobustConfig()
-    rbf: RBFConfig = RBFConfig()
-    integrator: Literal["semi_implicit", "euler"] = "semi_implicit"
-    model_term: Literal["paper", "nominal"] = "paper"  # "nominal": also feed forward -M0^-1 (C0 x^2 + G0)
-    innovation: Literal["current", "previous"] = "current"  # which measurement x~1 uses (see module doc)
-    q_hat0: Vec | None = None  # [rad] one per DOF (a continuous joint's angle); default: the measured q(0)
-    v_hat0: Vec | None = None  # [rad/s]; default: zero
+    K1: Any = 10.0  # [1/s]
+    K2: Any = 400.0  # [1/s^2]
+    gamma: Any = 5.0  # Gamma_o^-1 (the paper's Gamma = 0.2 I)
+    psi_M: Any = 1e-8  # bound of ||Delta M|| [kg m^2]
+    rho: Any = 50.0  # rho_o [rad/s^2]
+    robust: Any = Robust()
+    rbf: Any = None  # the RBFNetwork on (chart(q), v); None: none given
+    integrator: Any = "semi_implicit"
+    model_term: Any = "paper"  # "nominal": also feed forward -M0^-1 (C0 x^2 + G0)
+    innovation: Any = "current"  # which measurement x~1 uses (see module doc)
+    q_hat0: Any = None  # [rad] one per DOF (a continuous joint's angle); default: the measured q(0)
+    v_hat0: Any = None  # [rad/s]; default: zero
 
 
 class NNObserver(Observer):
@@ -75,7 +74,7 @@ class NNObserver(Observer):
     robust_fields = ("rho", "psi_M")
     learning_fields = ("gamma",)
 
-    def __init__(self, cfg: NNOConfig, ctx: ObserverContext):
+    def __init__(self, cfg: NNOParams, ctx: ObserverContext):
         robot = ctx.nominal
         n = robot.n
         self.robot, self.n = robot, n
@@ -88,7 +87,7 @@ class NNObserver(Observer):
         self.psi_M = float(cfg.psi_M)
         self._nominal_term = cfg.model_term == "nominal"
         self._current = cfg.innovation == "current"
-        self.net = rbf_for(cfg.rbf, robot, "observer.rbf")
+        self.net = cfg.rbf
         self._kind, self._phi = robust_kind(cfg.robust)
         if self.psi_M > 0.0:
             lam0 = 1.0 / np.linalg.eigvalsh(robot.mass_matrix(np.asarray(ctx.q0, dtype=float)))[-1]

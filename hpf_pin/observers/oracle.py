@@ -2,19 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 
 from ..errors import ConfigError
-from ..schema import Strict
 from .base import Observer, ObserverContext
 
-__all__ = ["OracleConfig", "OracleObserver"]
-
-
-class OracleConfig(Strict):
-    type: Literal["oracle"] = "oracle"
+__all__ = ["OracleObserver"]
 
 
 class OracleObserver(Observer):
@@ -22,7 +15,7 @@ class OracleObserver(Observer):
 
     name = "oracle"
 
-    def __init__(self, cfg: OracleConfig, ctx: ObserverContext):
+    def __init__(self, cfg, ctx: ObserverContext):
         if ctx.true_velocity is None:
             raise ConfigError("observer.type: 'oracle' needs the plant's true velocity, which is not available")
         self._v = ctx.true_velocity
