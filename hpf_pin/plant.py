@@ -1,6 +1,6 @@
 """The simulated arm: actual dynamics, friction, disturbance and contact, integrated.
 
-    M(q) ddq + C(q, dq) dq + G(q) + F_n(dq) + tau_d(t) = tau - J^T(q) F_e(q)     (1)
+    M(q) ddq + C(q, dq) dq + G(q) + F_n(dq) + tau_d(t) = tau - J^T(q) F_e     (1)
 
 The control torque is held over the control period, which the plant integrates in
 ``substeps`` steps of RK4 (default) or semi-implicit Euler. Accelerations come from
@@ -8,6 +8,12 @@ Pinocchio's ABA on the actual model. q lives on the joint manifold and advances 
 q (+) dq (:meth:`RobotModel.integrate`); RK4's stages are q (+) h/2 v, and its step
 q (+) h/6 (v + 2 v2 + 2 v3 + v4). Only q and the measured contact force F_e leave the
 plant; the true velocity is kept for logging and for the oracle observer.
+
+RK4 on a position task in a :class:`ContactEnvironment` takes the fast path: each stage
+is its four Pinocchio calls (joint Jacobians, frame placement, frame Jacobian, ABA) and
+one compiled kernel (:mod:`hpf_pin.kernels.plant`) for everything between them. A pose
+task, semi-implicit Euler or another environment takes the numpy path
+(:meth:`Plant.acceleration`); both give the same trajectory to round-off.
 """
 
 from __future__ import annotations
@@ -18,16 +24,23 @@ import numpy as np
 import pinocchio as pin
 
 from .environment import ContactEnvironment
+from .kernels import plant as kernels
 from .robot import RobotModel
-from .trajectories import VectorTrajectory
+from .trajectories import Sine, VectorTrajectory
 
 __all__ = ["Plant"]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_F64 = np.dtype(np.float64)
 
 
 class Plant:
     """State (q (nq,), v [rad/s] (n,)) of the actual arm in contact with the environment.
 
-    ``q0`` is a configuration (nq,) (see :meth:`RobotModel.from_chart`).
+    ``q0`` is a configuration (nq,) (see :meth:`RobotModel.from_chart`). ``env``,
+    ``viscous``, ``coulomb``, ``disturbance``, ``substeps`` and ``integrator`` may be
+    reassigned at any time; the kernels' constants follow the assignment (assign a new
+    environment rather than editing its arrays in place).
     """
 
     def __init__(
@@ -43,18 +56,21 @@ class Plant:
         integrator: Literal["rk4", "semi_implicit"] = "rk4",
     ):
         self.robot = robot
-        self.env = env
         n = robot.n
-        self.viscous = np.zeros(n) if viscous is None else np.asarray(viscous, float)  # [N m s/rad]
-        self.coulomb = np.zeros(n) if coulomb is None else np.asarray(coulomb, float)  # [N m]
-        self._coulomb_on = bool(np.any(self.coulomb))
-        self.disturbance = disturbance
-        self.substeps = int(substeps)
-        self.integrator = integrator
-        self.q0 = np.asarray(q0, float).copy()
-        self.v0 = np.asarray(v0, float).copy()
         self._model = robot.model
         self._data = robot.model.createData()  # the plant's own data
+        self._fid = robot.ee_frame_id
+        self._P, self._I = kernels.param_arrays(n, robot.nq)  # the kernels' constants
+        self._measured = None
+        self._integrator = integrator
+        self._env = None
+        self.viscous = np.zeros(n) if viscous is None else viscous  # [N m s/rad]
+        self.coulomb = np.zeros(n) if coulomb is None else coulomb  # [N m]
+        self.disturbance = disturbance
+        self.substeps = substeps
+        self.env = env
+        self.q0 = np.asarray(q0, float).copy()
+        self.v0 = np.asarray(v0, float).copy()
         self.reset()
 
     def reset(self) -> None:
@@ -63,6 +79,113 @@ class Plant:
         self.v = self.v0.copy()
         self._measured = None  # contact at the current state, valid until the state moves
         self._td_t, self._td = None, None
+
+    # ---------------------------------------------------- the plant's data
+    @property
+    def viscous(self) -> np.ndarray:
+        """Viscous friction coefficients (n,) [N m s/rad]."""
+        n = self.robot.n
+        return self._P[kernels.VISCOUS * n:(kernels.VISCOUS + 1) * n]
+
+    @viscous.setter
+    def viscous(self, value) -> None:
+        self.viscous[:] = np.asarray(value, float)
+
+    @property
+    def coulomb(self) -> np.ndarray:
+        """Coulomb friction levels (n,) [N m]."""
+        n = self.robot.n
+        return self._P[kernels.COULOMB_P * n:(kernels.COULOMB_P + 1) * n]
+
+    @coulomb.setter
+    def coulomb(self, value) -> None:
+        self.coulomb[:] = np.asarray(value, float)
+        self._coulomb_on = bool(np.any(self.coulomb))
+
+    @property
+    def _coulomb_on(self) -> bool:
+        return bool(self._I[kernels.COULOMB])
+
+    @_coulomb_on.setter
+    def _coulomb_on(self, value: bool) -> None:
+        self._I[kernels.COULOMB] = bool(value)
+
+    @property
+    def disturbance(self) -> Optional[VectorTrajectory]:
+        """tau_d(t) [N m] (n,), or None."""
+        return self._disturbance
+
+    @disturbance.setter
+    def disturbance(self, value: Optional[VectorTrajectory]) -> None:
+        self._disturbance = value
+        self._td_t, self._td = None, None
+        P, I = self._P, self._I
+        if value is None:
+            kernels.pack_disturbance(P, I, kernels.NO_DISTURBANCE)
+        elif value.dim == self.robot.n and all(type(c) is Sine for c in value.components):
+            sines = [[getattr(c, k) for c in value.components] for k in ("a", "w", "phi", "c")]
+            kernels.pack_disturbance(P, I, kernels.SINE_DISTURBANCE, sines)
+        else:  # sampled at the stage times, in Python
+            kernels.pack_disturbance(P, I, kernels.TABLE_DISTURBANCE)
+
+    @property
+    def env(self):
+        """The contact environment."""
+        return self._env
+
+    @env.setter
+    def env(self, value) -> None:
+        self._env = value
+        self._measured = None
+        robot = self.robot
+        self._contact_packed = (isinstance(value, ContactEnvironment) and robot.task == "position"
+                                and value.K_e.shape == (robot.m, robot.m))
+        if self._contact_packed:
+            kernels.pack_environment(self._P, self._I, robot._rows, value.K_e, value.X_e, value.U_s,
+                                     value.D_e, value.unilateral)
+        self._choose_path()
+
+    @property
+    def substeps(self) -> int:
+        """Integration steps per control period."""
+        return self._substeps
+
+    @substeps.setter
+    def substeps(self, value: int) -> None:
+        self._substeps = int(value)
+        self._I[kernels.SUBSTEPS] = self._substeps
+        self._W = kernels.work_array(self.robot.n, self.robot.nq, self._substeps)
+        self._measured = None
+        self._make_views()
+
+    @property
+    def integrator(self) -> str:
+        """"rk4" or "semi_implicit"."""
+        return self._integrator
+
+    @integrator.setter
+    def integrator(self, value: str) -> None:
+        self._integrator = value
+        self._measured = None
+        self._choose_path()
+
+    def _choose_path(self) -> None:
+        self._fast = self._integrator == "rk4" and getattr(self, "_contact_packed", False)
+
+    def _make_views(self) -> None:
+        """Views into W: q rows of the stages, v, v_i, u_i, dq, the measured X."""
+        W, n, nq, K = self._W, self.robot.n, self.robot.nq, kernels
+        self._views = (tuple(W[r, :nq] for r in K.Q_OF_STAGE), W[K.V0, :n], W[K.VS, :n], W[K.U, :n],
+                       W[K.DQ, :n], W[K.XK, :3])
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        del state["_views"]  # views into W: rebuilt on the copy's own W
+        return state
+
+    def __setstate__(self, state) -> None:
+        self.__dict__.update(state)
+        self._make_views()
 
     # ------------------------------------------------------------ physics
     def contact(self, q: np.ndarray, v: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -95,6 +218,74 @@ class Plant:
 
     def step(self, tau: np.ndarray, dt: float) -> None:
         """Hold tau [N m] for dt [s]."""
+        if self._fast:
+            self._step_rk4(tau, dt)
+        else:
+            self._step_numpy(tau, dt)
+
+    def _step_rk4(self, tau: np.ndarray, dt: float) -> None:
+        """RK4: per stage, four Pinocchio calls and one kernel (module docstring)."""
+        model, data, fid, W, P, I = self._model, self._data, self._fid, self._W, self._P, self._I
+        qs, v0, vs, u, dq, XK = self._views
+        cjj, ufp, gfj, aba = pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian, pin.aba
+        stage = kernels.rk4_stage
+        S = self._substeps
+        h = dt / S
+        t, q = self.t, self.q
+        if type(tau) is not np.ndarray or tau.shape != v0.shape or tau.dtype is not _F64:
+            tau = np.broadcast_to(np.asarray(tau, float), v0.shape).copy()  # the kernel reads n values
+        J6, self._measured = self._measured, None  # the frame Jacobian at the current state, from measure()
+        if J6 is None:
+            cjj(model, data, q)
+            X = ufp(model, data, fid).translation
+            J6 = gfj(model, data, fid, _LWA)
+        else:
+            X = XK
+        if I[kernels.DISTURBANCE] == kernels.TABLE_DISTURBANCE:
+            self._sample_disturbance(t, h)
+        kernels.rk4_start(q, self.v, tau, t, h, X, J6, W, P, I)
+        if I[kernels.FLAT]:  # q_{i+1} = q + c h v_i in W
+            a = aba(model, data, q, vs, u)
+            for g in range(1, 4 * S):
+                q = qs[g & 3]
+                cjj(model, data, q)
+                X = ufp(model, data, fid).translation
+                J6 = gfj(model, data, fid, _LWA)
+                stage(g, a, X, J6, W, P, I)
+                a = aba(model, data, q, vs, u)
+            q = qs[0].copy()
+        else:  # q_{i+1} = q (+) dq
+            q0 = q
+            qn = pin.integrate(model, q0, dq)
+            a = aba(model, data, q, vs, u)
+            for g in range(1, 4 * S):
+                q = qn
+                cjj(model, data, q)
+                X = ufp(model, data, fid).translation
+                J6 = gfj(model, data, fid, _LWA)
+                stage(g, a, X, J6, W, P, I)
+                qn = pin.integrate(model, q0, dq)
+                if g & 3 == 3:
+                    q0 = qn
+                a = aba(model, data, q, vs, u)
+            q = q0
+        stage(4 * S, a, X, J6, W, P, I)  # v + h/6 (a1 + 2 a2 + 2 a3 + a4)
+        for _ in range(S):
+            t += h
+        self.q, self.v, self.t = q, v0.copy(), t
+
+    def _sample_disturbance(self, t: float, h: float) -> None:
+        """tau_d at the stage times t_j, t_j + h/2, t_j + h of each substep, into W."""
+        W, n, tj = self._W, self.robot.n, t
+        for j in range(self._substeps):
+            r = kernels.TD + 2 * j
+            W[r, :n] = self.tau_d(tj)
+            W[r + 1, :n] = self.tau_d(tj + 0.5 * h)
+            W[r + 2, :n] = self.tau_d(tj + h)
+            tj += h
+
+    def _step_numpy(self, tau: np.ndarray, dt: float) -> None:
+        """RK4 or semi-implicit Euler on :meth:`acceleration`."""
         h = dt / self.substeps
         q, v, t = self.q, self.v, self.t
         f, step = self.acceleration, self.robot.integrate  # q (+) dq
@@ -120,6 +311,14 @@ class Plant:
     # -------------------------------------------------------- measurements
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
         """What leaves the plant: (q (nq,), F_e [N])."""
+        if self._fast:
+            model, data, fid = self._model, self._data, self._fid
+            pin.computeJointJacobians(model, data, self.q)
+            X = pin.updateFramePlacement(model, data, fid).translation
+            J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+            F_e = kernels.contact_force(X, J6, self.v, self._W, self._P, self._I)
+            self._measured = J6  # with X in W, for the step's first stage
+            return self.q.copy(), F_e
         self._measured = self.contact(self.q, self.v)
         return self.q.copy(), self._measured[2]
 

@@ -1,0 +1,23 @@
+"""Numba-compiled kernels of the hot loop: the numpy glue between Pinocchio calls.
+
+One module per user (:mod:`hpf_pin.kernels.plant` for :class:`hpf_pin.plant.Plant`).
+A kernel compiles on its first call and numba keeps the machine code on disk
+(``cache=True``): in this package's ``__pycache__``, or where that is not writable, in
+numba's user-wide cache (``$NUMBA_CACHE_DIR`` if set, else ``~/.cache/numba``). Where
+no location is writable numba refuses to cache; the kernels then compile once per
+process instead, silently, and compute the same.
+"""
+
+from __future__ import annotations
+
+import numba
+
+__all__ = ["njit"]
+
+
+def njit(fn):
+    """``numba.njit(cache=True)(fn)``, or uncached where no cache location is writable."""
+    try:
+        return numba.njit(cache=True)(fn)
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available for file ..."
+        return numba.njit(cache=False)(fn)

@@ -1,0 +1,273 @@
+"""The plant's RK4 step between its Pinocchio calls, compiled: contact, u, stages.
+
+Each RK4 stage of :class:`hpf_pin.plant.Plant` is four Pinocchio calls (joint
+Jacobians, frame placement, frame Jacobian, ABA) and one call of :func:`rk4_stage`,
+which finishes the previous stage and prepares the next one:
+
+    v_i = v + c_i h a_{i-1}                         stage velocity [rad/s]
+    F_e = wrench(X(q_i), J(q_i) v_i)                contact force [N] (environment.py)
+    u_i = tau - J^T F_e - F_n(v_i) - tau_d(t_i)     torque into ABA [N m]
+    q_{i+1} = q + c_{i+1} h v_i                     (or the step dq for pin.integrate)
+
+and the RK4 sums v + h/6 (a1 + 2 a2 + 2 a3 + a4), q + h/6 (v1 + 2 v2 + 2 v3 + v4), in
+the order of the numpy reference, so that both agree to round-off.
+
+Few arguments keep a call cheap (numba unboxes each one, ~0.1 us): the step's
+vectors live in the rows of one work array W, the constants in P (floats) and I
+(integers), laid out below and filled by :func:`pack_friction`, :func:`pack_disturbance`
+and :func:`pack_environment`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import njit
+
+__all__ = ["contact_force", "rk4_start", "rk4_stage", "work_array", "param_arrays", "pack_friction",
+           "pack_disturbance", "pack_environment", "NO_DISTURBANCE", "SINE_DISTURBANCE", "TABLE_DISTURBANCE"]
+
+# ---------------------------------------------------------------- the layout
+# I: integers
+N, NQ, M, S, SUBSTEPS, UNILATERAL, DAMPED, COULOMB, DISTURBANCE, FLAT, ROWS = range(11)  # ROWS: m slots
+I_SIZE = ROWS + 6
+NO_DISTURBANCE, SINE_DISTURBANCE, TABLE_DISTURBANCE = 0, 1, 2  # I[DISTURBANCE]
+# P: floats; friction and sine disturbance (n each), then the environment at 6 n:
+# K_e (m x m) [N/m], X_e (m,) [m], U_s (m x s), D_e (m x m) [N s/m]
+VISCOUS, COULOMB_P, SINE_A, SINE_W, SINE_PHI, SINE_C, ENV = range(7)  # blocks of n
+# W: rows of the work array
+(Q0, QA, QB,  # substep start q, and the two stage configurations (nq,)
+ V0, VS, U,  # substep start v, the stage's v_i, the stage's torque u_i
+ VSUM, ASUM,  # RK4 sums of v_i and a_i
+ TAU, FE, DQ, XK,  # held torque, contact force, q step (manifold), measured frame position
+ T1, T2, T3, T4,  # scratch
+ SCALARS,  # (t [s], h [s])
+ TD) = range(18)  # tau_d at the 2 substeps + 1 stage times t_j, t_j + h/2, ...
+Q_OF_STAGE = (Q0, QA, QB, QA)  # row of q_i for stage i (flat q)
+
+
+def work_array(n: int, nq: int, substeps: int) -> np.ndarray:
+    """W, zeroed: the rows above, each max(nq, n, 6) wide."""
+    return np.zeros((TD + 2 * substeps + 1, max(nq, n, 6)))
+
+
+def param_arrays(n: int, nq: int) -> tuple[np.ndarray, np.ndarray]:
+    """(P, I), zeroed, large enough for any task (m <= 6)."""
+    I = np.zeros(I_SIZE, dtype=np.int64)
+    I[N], I[NQ], I[FLAT] = n, nq, nq == n
+    return np.zeros(ENV * n + 3 * 36 + 6), I
+
+
+def pack_friction(P, I, viscous, coulomb, coulomb_on: bool) -> None:
+    n = I[N]
+    P[VISCOUS * n:(VISCOUS + 1) * n] = viscous
+    P[COULOMB_P * n:(COULOMB_P + 1) * n] = coulomb
+    I[COULOMB] = bool(coulomb_on)
+
+
+def pack_disturbance(P, I, mode: int, sines=None) -> None:
+    """``sines`` = (amplitude [N m], omega [rad/s], phase [rad], offset [N m]) per joint."""
+    n = I[N]
+    I[DISTURBANCE] = mode
+    if mode == SINE_DISTURBANCE:
+        for k, x in enumerate(sines):
+            P[(SINE_A + k) * n:(SINE_A + k + 1) * n] = x
+
+
+def pack_environment(P, I, rows, K_e, X_e, U_s, D_e, unilateral: bool) -> None:
+    """The contact F_e = K_e (X - X_e) [N] on the frame position's rows ``rows`` (m,)."""
+    n, (m, s) = I[N], U_s.shape
+    I[M], I[S], I[UNILATERAL], I[DAMPED] = m, s, bool(unilateral), D_e is not None
+    I[ROWS:ROWS + m] = rows
+    o = ENV * n
+    P[o:o + m * m] = np.ravel(K_e)
+    P[o + m * m:o + m * m + m] = X_e
+    P[o + m * m + m:o + m * m + m + m * s] = np.ravel(U_s)
+    if D_e is not None:
+        P[o + m * m + m + m * s:o + 2 * m * m + m + m * s] = np.ravel(D_e)
+
+
+# ------------------------------------------------------------------ kernels
+@njit
+def _wrench(X, J6, v, W, P, I):
+    """F_e [N] (m,) into W[FE] at the frame position X [m] (3,), J6 (6, n), v [rad/s]:
+    ContactEnvironment.wrench(X, J v) of environment.py."""
+    n, m, s = I[N], I[M], I[S]
+    oK = ENV * n
+    oX = oK + m * m
+    oU = oX + m
+    oD = oU + m * s
+    F_e, d, F, G = W[FE], W[T1], W[T2], W[T3]
+    for k in range(m):
+        d[k] = X[I[ROWS + k]] - P[oX + k]
+    for r in range(m):  # raw = K_e (X - X_e)
+        acc = 0.0
+        for k in range(m):
+            acc += P[oK + r * m + k] * d[k]
+        F_e[r] = acc
+    uni = I[UNILATERAL] != 0
+    if I[DAMPED] == 0:
+        if not uni:
+            return
+        inside = True
+        for c in range(s):  # F = U_s^T raw
+            acc = 0.0
+            for r in range(m):
+                acc += P[oU + r * s + c] * F_e[r]
+            F[c] = acc
+            if not acc >= 0.0:
+                inside = False
+        if inside:
+            return
+        for c in range(s):
+            if F[c] < 0.0:
+                F[c] = 0.0
+    else:
+        dX, damp = W[T4], G
+        for r in range(m):  # dX = J v
+            acc = 0.0
+            for k in range(n):
+                acc += J6[I[ROWS + r], k] * v[k]
+            dX[r] = acc
+        for r in range(m):  # damp = D_e dX
+            acc = 0.0
+            for k in range(m):
+                acc += P[oD + r * m + k] * dX[k]
+            damp[r] = acc
+        if not uni:
+            for r in range(m):
+                F_e[r] = F_e[r] + damp[r]
+            return
+        for c in range(s):  # F = F_k > 0 ? max(F_k + U_s^T damp, 0) : 0
+            Fk = 0.0
+            Fd = 0.0
+            for r in range(m):
+                Fk += P[oU + r * s + c] * F_e[r]
+                Fd += P[oU + r * s + c] * damp[r]
+            if Fk > 0.0:
+                x = Fk + Fd
+                F[c] = 0.0 if x < 0.0 else x
+            else:
+                F[c] = 0.0
+    for r in range(m):  # F_e = U_s F
+        acc = 0.0
+        for c in range(s):
+            acc += P[oU + r * s + c] * F[c]
+        F_e[r] = acc
+
+
+@njit
+def contact_force(X, J6, v, W, P, I):
+    """F_e [N] (m,), a new array, at the frame position X [m] (3,), J6 (6, n) and
+    v [rad/s]; keeps X in W[XK] for the step that follows."""
+    for k in range(3):
+        W[XK, k] = X[k]
+    _wrench(X, J6, v, W, P, I)
+    return W[FE, :I[M]].copy()
+
+
+@njit
+def _torque(row, X, J6, W, P, I):
+    """u = tau - J^T F_e - F_n(v_i) - tau_d [N m] into W[U], at v_i = W[VS], tau_d = W[row]."""
+    n, m = I[N], I[M]
+    vs, u, F_e, tau = W[VS], W[U], W[FE], W[TAU]
+    _wrench(X, J6, vs, W, P, I)
+    coulomb, dist = I[COULOMB] != 0, I[DISTURBANCE] != 0
+    for k in range(n):
+        JtF = 0.0
+        for r in range(m):
+            JtF += J6[I[ROWS + r], k] * F_e[r]
+        f = P[VISCOUS * n + k] * vs[k]
+        if coulomb:
+            x = vs[k]
+            sign = 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x * 0.0)  # np.sign: 0 at 0, nan at nan
+            f = f + P[COULOMB_P * n + k] * sign
+        x = tau[k] - JtF - f
+        if dist:
+            x = x - W[row, k]
+        u[k] = x
+
+
+@njit
+def _stage(g, a, X, J6, W, P, I):
+    """Stage g = 4 j + i of substep j: v_i from a = a_{i-1}, u_i, and q_{i+1} (flat) or
+    its step dq (W[DQ]); g = 4 substeps finishes the last substep."""
+    n, nq = I[N], I[NQ]
+    h = W[SCALARS, 1]
+    i, j = g % 4, g // 4
+    v0, vs, vsum, asum = W[V0], W[VS], W[VSUM], W[ASUM]
+    if i == 0:
+        if g > 0:  # v = v + h/6 (a1 + 2 a2 + 2 a3 + a4)
+            c = h / 6.0
+            for k in range(n):
+                asum[k] = asum[k] + a[k]
+                v0[k] = v0[k] + c * asum[k]
+            if g == 4 * I[SUBSTEPS]:
+                return
+        for k in range(n):
+            vs[k] = v0[k]
+            vsum[k] = v0[k]
+        c, row, target = 0.5 * h, TD + 2 * j, QA
+    elif i == 1:
+        c = 0.5 * h
+        for k in range(n):
+            vs[k] = v0[k] + c * a[k]
+            asum[k] = a[k]
+            vsum[k] = vsum[k] + 2.0 * vs[k]
+        row, target = TD + 2 * j + 1, QB
+    elif i == 2:
+        c = 0.5 * h
+        for k in range(n):
+            vs[k] = v0[k] + c * a[k]
+            asum[k] = asum[k] + 2.0 * a[k]
+            vsum[k] = vsum[k] + 2.0 * vs[k]
+        c, row, target = h, TD + 2 * j + 1, QA
+    else:
+        for k in range(n):
+            vs[k] = v0[k] + h * a[k]
+            asum[k] = asum[k] + 2.0 * a[k]
+            vsum[k] = vsum[k] + vs[k]
+        c, row, target = h / 6.0, TD + 2 * j + 2, Q0
+    _torque(row, X, J6, W, P, I)
+    step = vsum if i == 3 else vs
+    if I[FLAT] != 0:
+        q0, qn = W[Q0], W[target]
+        for k in range(nq):
+            qn[k] = q0[k] + c * step[k]
+    else:
+        dq = W[DQ]
+        for k in range(n):
+            dq[k] = c * step[k]
+
+
+@njit
+def rk4_start(q, v, tau, t, h, X, J6, W, P, I):
+    """Begin a step from (q, v) at t [s], tau [N m] held, substep h [s]: W[U] = u_1,
+    W[QA] = q_2 (flat) or W[DQ] its step; X, J6 at q. The sine tau_d rows too."""
+    n = I[N]
+    if I[FLAT] != 0:
+        for k in range(I[NQ]):
+            W[Q0, k] = q[k]
+    for k in range(n):
+        W[V0, k] = v[k]
+        W[TAU, k] = tau[k]
+    W[SCALARS, 0] = t
+    W[SCALARS, 1] = h
+    if I[DISTURBANCE] == SINE_DISTURBANCE:  # tau_d = c + a sin(w t + phi) at t_j, t_j + h/2, t_j + h
+        tj = t
+        for j in range(I[SUBSTEPS]):
+            for r in range(3):
+                tr = tj if r == 0 else (tj + 0.5 * h if r == 1 else tj + h)
+                for k in range(n):
+                    W[TD + 2 * j + r, k] = P[SINE_C * n + k] + P[SINE_A * n + k] * math.sin(
+                        P[SINE_W * n + k] * tr + P[SINE_PHI * n + k])
+            tj = tj + h
+    _stage(0, v, X, J6, W, P, I)
+
+
+@njit
+def rk4_stage(g, a, X, J6, W, P, I):
+    """Stage g >= 1 of the step (see :func:`_stage`); a [rad/s^2] from the last ABA."""
+    _stage(g, a, X, J6, W, P, I)
