@@ -143,6 +143,7 @@ class Plant:
         if self._contact_packed:
             kernels.pack_environment(self._P, self._I, robot._rows, value.K_e, value.X_e, value.U_s,
                                      value.D_e, value.unilateral)
+            self._make_views()  # F_e has m rows
         self._choose_path()
 
     @property
@@ -175,8 +176,9 @@ class Plant:
     def _make_views(self) -> None:
         """Views into W: q rows of the stages, v, v_i, u_i, dq, the measured X."""
         W, n, nq, K = self._W, self.robot.n, self.robot.nq, kernels
+        m = self._I[K.M]
         self._views = (tuple(W[r, :nq] for r in K.Q_OF_STAGE), W[K.V0, :n], W[K.VS, :n], W[K.U, :n],
-                       W[K.DQ, :n], W[K.XK, :3])
+                       W[K.DQ, :n], W[K.XK, :3], W[K.FE, :m])
 
     def __getstate__(self):
         state = self.__dict__.copy()
@@ -226,7 +228,7 @@ class Plant:
     def _step_rk4(self, tau: np.ndarray, dt: float) -> None:
         """RK4: per stage, four Pinocchio calls and one kernel (module docstring)."""
         model, data, fid, W, P, I = self._model, self._data, self._fid, self._W, self._P, self._I
-        qs, v0, vs, u, dq, XK = self._views
+        qs, v0, vs, u, dq, XK, _ = self._views
         cjj, ufp, gfj, aba = pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian, pin.aba
         stage = kernels.rk4_stage
         S = self._substeps
@@ -243,7 +245,8 @@ class Plant:
             X = XK
         if I[kernels.DISTURBANCE] == kernels.TABLE_DISTURBANCE:
             self._sample_disturbance(t, h)
-        kernels.rk4_start(q, self.v, tau, t, h, X, J6, W, P, I)
+        kernels.rk4_start(q, self.v, tau, t, h, W, P, I)
+        stage(0, self.v, X, J6, W, P, I)
         if I[kernels.FLAT]:  # q_{i+1} = q + c h v_i in W
             a = aba(model, data, q, vs, u)
             for g in range(1, 4 * S):
@@ -316,9 +319,9 @@ class Plant:
             pin.computeJointJacobians(model, data, self.q)
             X = pin.updateFramePlacement(model, data, fid).translation
             J6 = pin.getFrameJacobian(model, data, fid, _LWA)
-            F_e = kernels.contact_force(X, J6, self.v, self._W, self._P, self._I)
-            self._measured = J6  # with X in W, for the step's first stage
-            return self.q.copy(), F_e
+            kernels.rk4_stage(-1, self.v, X, J6, self._W, self._P, self._I)  # F_e, and X kept in W
+            self._measured = J6  # for the step's first stage
+            return self.q.copy(), self._views[-1].copy()
         self._measured = self.contact(self.q, self.v)
         return self.q.copy(), self._measured[2]
 

@@ -159,42 +159,40 @@ def _wrench(X, J6, v, W, P, I):
 
 
 @njit
-def contact_force(X, J6, v, W, P, I):
-    """F_e [N] (m,), a new array, at the frame position X [m] (3,), J6 (6, n) and
-    v [rad/s]; keeps X in W[XK] for the step that follows."""
-    for k in range(3):
-        W[XK, k] = X[k]
-    _wrench(X, J6, v, W, P, I)
-    return W[FE, :I[M]].copy()
-
-
-@njit
-def _torque(row, X, J6, W, P, I):
-    """u = tau - J^T F_e - F_n(v_i) - tau_d [N m] into W[U], at v_i = W[VS], tau_d = W[row]."""
-    n, m = I[N], I[M]
-    vs, u, F_e, tau = W[VS], W[U], W[FE], W[TAU]
-    _wrench(X, J6, vs, W, P, I)
-    coulomb, dist = I[COULOMB] != 0, I[DISTURBANCE] != 0
+def rk4_start(q, v, tau, t, h, W, P, I):
+    """Begin a step from (q, v) at t [s], tau [N m] held, substep h [s]: the state into
+    W, and the sine disturbance's rows; then :func:`rk4_stage` from g = 0."""
+    n = I[N]
+    if I[FLAT] != 0:
+        for k in range(I[NQ]):
+            W[Q0, k] = q[k]
     for k in range(n):
-        JtF = 0.0
-        for r in range(m):
-            JtF += J6[I[ROWS + r], k] * F_e[r]
-        f = P[VISCOUS * n + k] * vs[k]
-        if coulomb:
-            x = vs[k]
-            sign = 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x * 0.0)  # np.sign: 0 at 0, nan at nan
-            f = f + P[COULOMB_P * n + k] * sign
-        x = tau[k] - JtF - f
-        if dist:
-            x = x - W[row, k]
-        u[k] = x
+        W[V0, k] = v[k]
+        W[TAU, k] = tau[k]
+    W[SCALARS, 0] = t
+    W[SCALARS, 1] = h
+    if I[DISTURBANCE] == SINE_DISTURBANCE:  # tau_d = c + a sin(w t + phi) at t_j, t_j + h/2, t_j + h
+        tj = t
+        for j in range(I[SUBSTEPS]):
+            for r in range(3):
+                tr = tj if r == 0 else (tj + 0.5 * h if r == 1 else tj + h)
+                for k in range(n):
+                    W[TD + 2 * j + r, k] = P[SINE_C * n + k] + P[SINE_A * n + k] * math.sin(
+                        P[SINE_W * n + k] * tr + P[SINE_PHI * n + k])
+            tj = tj + h
 
 
 @njit
-def _stage(g, a, X, J6, W, P, I):
-    """Stage g = 4 j + i of substep j: v_i from a = a_{i-1}, u_i, and q_{i+1} (flat) or
-    its step dq (W[DQ]); g = 4 substeps finishes the last substep."""
-    n, nq = I[N], I[NQ]
+def rk4_stage(g, a, X, J6, W, P, I):
+    """Stage g = 4 j + i of substep j: v_i from a = a_{i-1} [rad/s^2], the torque u_i
+    (W[U]), and q_{i+1} (flat q) or its step dq (W[DQ]); g = 4 substeps finishes the
+    last substep. g = -1: only F_e (W[FE]) at X, J6 and v = a [rad/s] (measure)."""
+    n, nq, m = I[N], I[NQ], I[M]
+    if g < 0:  # the contact alone, at v = a, for measure(); X kept for stage 0
+        for k in range(3):
+            W[XK, k] = X[k]
+        _wrench(X, J6, a, W, P, I)
+        return
     h = W[SCALARS, 1]
     i, j = g % 4, g // 4
     v0, vs, vsum, asum = W[V0], W[VS], W[VSUM], W[ASUM]
@@ -230,7 +228,24 @@ def _stage(g, a, X, J6, W, P, I):
             asum[k] = asum[k] + 2.0 * a[k]
             vsum[k] = vsum[k] + vs[k]
         c, row, target = h / 6.0, TD + 2 * j + 2, Q0
-    _torque(row, X, J6, W, P, I)
+    # u_i = tau - J^T F_e - F_n(v_i) - tau_d(t_i)
+    _wrench(X, J6, vs, W, P, I)
+    u, F_e, tau = W[U], W[FE], W[TAU]
+    coulomb, dist = I[COULOMB] != 0, I[DISTURBANCE] != 0
+    for k in range(n):
+        JtF = 0.0
+        for r in range(m):
+            JtF += J6[I[ROWS + r], k] * F_e[r]
+        f = P[VISCOUS * n + k] * vs[k]
+        if coulomb:
+            x = vs[k]
+            sign = 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x * 0.0)  # np.sign: 0 at 0, nan at nan
+            f = f + P[COULOMB_P * n + k] * sign
+        x = tau[k] - JtF - f
+        if dist:
+            x = x - W[row, k]
+        u[k] = x
+    # the next stage's q
     step = vsum if i == 3 else vs
     if I[FLAT] != 0:
         q0, qn = W[Q0], W[target]
@@ -240,34 +255,3 @@ def _stage(g, a, X, J6, W, P, I):
         dq = W[DQ]
         for k in range(n):
             dq[k] = c * step[k]
-
-
-@njit
-def rk4_start(q, v, tau, t, h, X, J6, W, P, I):
-    """Begin a step from (q, v) at t [s], tau [N m] held, substep h [s]: W[U] = u_1,
-    W[QA] = q_2 (flat) or W[DQ] its step; X, J6 at q. The sine tau_d rows too."""
-    n = I[N]
-    if I[FLAT] != 0:
-        for k in range(I[NQ]):
-            W[Q0, k] = q[k]
-    for k in range(n):
-        W[V0, k] = v[k]
-        W[TAU, k] = tau[k]
-    W[SCALARS, 0] = t
-    W[SCALARS, 1] = h
-    if I[DISTURBANCE] == SINE_DISTURBANCE:  # tau_d = c + a sin(w t + phi) at t_j, t_j + h/2, t_j + h
-        tj = t
-        for j in range(I[SUBSTEPS]):
-            for r in range(3):
-                tr = tj if r == 0 else (tj + 0.5 * h if r == 1 else tj + h)
-                for k in range(n):
-                    W[TD + 2 * j + r, k] = P[SINE_C * n + k] + P[SINE_A * n + k] * math.sin(
-                        P[SINE_W * n + k] * tr + P[SINE_PHI * n + k])
-            tj = tj + h
-    _stage(0, v, X, J6, W, P, I)
-
-
-@njit
-def rk4_stage(g, a, X, J6, W, P, I):
-    """Stage g >= 1 of the step (see :func:`_stage`); a [rad/s^2] from the last ABA."""
-    _stage(g, a, X, J6, W, P, I)
