@@ -4,12 +4,16 @@ Beside it, a bare loop of the same Pinocchio calls (the plant's RK4 evaluations 
 nominal/kinematic model terms of one period), timed in the same process, gives the
 overhead ratio. Prints a table; also the accuracy of each two-link preset.
 
-    .venv/bin/python bench/bench_paper.py [--config CONFIG ...] [--repeat N]
+    .venv/bin/python bench/bench_paper.py [--config CONFIG ...] [--repeat N] [--json FILE]
+
+``--json FILE`` also writes one record per config: config, step_us, bare_us, ratio, the
+split (plant_us, model_us, observer_us, controller_us), steps, wall_s and the accuracy.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -57,6 +61,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", nargs="*", default=PRESETS, help="configs under configs/ or paths")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--json", metavar="FILE", help="also write the table as a JSON list of records")
     args = ap.parse_args()
     rows = []
     for name in args.config:
@@ -80,6 +85,19 @@ def main() -> None:
               f"{tm['step_us'] / (1e6 * bare):>6.2f} {m['rms_force_error']:>8.4f} {1e3 * m['rms_position_error']:>9.4f}")
     print("per-step times in microseconds; 'model' is the nominal/kinematic terms, contact split and "
           "references of one period; 'ratio' = step / bare loop of the same Pinocchio calls.")
+    if args.json:
+        Path(args.json).write_text(json.dumps([record(name, r, bare, m) for name, r, bare, m in rows], indent=2) + "\n")
+        print(f"wrote {args.json}")
+
+
+def record(name: str, r, bare: float, m: dict) -> dict:
+    """One config's row of the table, times in [us]."""
+    tm = r.timing
+    out = {"config": name, "step_us": tm["step_us"], "bare_us": 1e6 * bare, "ratio": tm["step_us"] / (1e6 * bare)}
+    out.update({k: tm[k] for k in ("plant_us", "model_us", "observer_us", "controller_us")})
+    out.update({"steps": r.steps, "wall_s": r.wall_time_s, "rms_force_error": float(m["rms_force_error"]),
+                "rms_position_error": float(m["rms_position_error"])})
+    return out
 
 
 if __name__ == "__main__":

@@ -95,7 +95,7 @@ class Plant:
     def coulomb(self) -> np.ndarray:
         """Coulomb friction levels (n,) [N m]."""
         n = self.robot.n
-        return self._P[kernels.COULOMB_P * n:(kernels.COULOMB_P + 1) * n]
+        return self._P[kernels.COULOMB * n:(kernels.COULOMB + 1) * n]
 
     @coulomb.setter
     def coulomb(self, value) -> None:
@@ -104,11 +104,11 @@ class Plant:
 
     @property
     def _coulomb_on(self) -> bool:
-        return bool(self._I[kernels.COULOMB])
+        return bool(self._I[kernels.COULOMB_ON])
 
     @_coulomb_on.setter
     def _coulomb_on(self, value: bool) -> None:
-        self._I[kernels.COULOMB] = bool(value)
+        self._I[kernels.COULOMB_ON] = bool(value)
 
     @property
     def disturbance(self) -> Optional[VectorTrajectory]:
@@ -172,6 +172,8 @@ class Plant:
 
     def _choose_path(self) -> None:
         self._fast = self._integrator == "rk4" and getattr(self, "_contact_packed", False)
+        if self._fast:
+            kernels.warm()
 
     def _make_views(self) -> None:
         """Views into W: q rows of the stages, v, v_i, u_i, dq, the measured X."""

@@ -14,8 +14,8 @@ the order of the numpy reference, so that both agree to round-off.
 
 Few arguments keep a call cheap (numba unboxes each one, ~0.1 us): the step's
 vectors live in the rows of one work array W, the constants in P (floats) and I
-(integers), laid out below and filled by :func:`pack_friction`, :func:`pack_disturbance`
-and :func:`pack_environment`.
+(integers), laid out below. The plant writes its friction into P's views and packs the
+rest with :func:`pack_disturbance` and :func:`pack_environment`.
 """
 
 from __future__ import annotations
@@ -26,17 +26,17 @@ import numpy as np
 
 from . import njit
 
-__all__ = ["contact_force", "rk4_start", "rk4_stage", "work_array", "param_arrays", "pack_friction",
-           "pack_disturbance", "pack_environment", "NO_DISTURBANCE", "SINE_DISTURBANCE", "TABLE_DISTURBANCE"]
+__all__ = ["rk4_start", "rk4_stage", "warm", "work_array", "param_arrays", "pack_disturbance",
+           "pack_environment", "NO_DISTURBANCE", "SINE_DISTURBANCE", "TABLE_DISTURBANCE"]
 
 # ---------------------------------------------------------------- the layout
 # I: integers
-N, NQ, M, S, SUBSTEPS, UNILATERAL, DAMPED, COULOMB, DISTURBANCE, FLAT, ROWS = range(11)  # ROWS: m slots
+N, NQ, M, S, SUBSTEPS, UNILATERAL, DAMPED, COULOMB_ON, DISTURBANCE, FLAT, ROWS = range(11)  # ROWS: m slots
 I_SIZE = ROWS + 6
 NO_DISTURBANCE, SINE_DISTURBANCE, TABLE_DISTURBANCE = 0, 1, 2  # I[DISTURBANCE]
 # P: floats; friction and sine disturbance (n each), then the environment at 6 n:
 # K_e (m x m) [N/m], X_e (m,) [m], U_s (m x s), D_e (m x m) [N s/m]
-VISCOUS, COULOMB_P, SINE_A, SINE_W, SINE_PHI, SINE_C, ENV = range(7)  # blocks of n
+VISCOUS, COULOMB, SINE_A, SINE_W, SINE_PHI, SINE_C, ENV = range(7)  # blocks of n
 # W: rows of the work array
 (Q0, QA, QB,  # substep start q, and the two stage configurations (nq,)
  V0, VS, U,  # substep start v, the stage's v_i, the stage's torque u_i
@@ -44,7 +44,7 @@ VISCOUS, COULOMB_P, SINE_A, SINE_W, SINE_PHI, SINE_C, ENV = range(7)  # blocks o
  TAU, FE, DQ, XK,  # held torque, contact force, q step (manifold), measured frame position
  T1, T2, T3, T4,  # scratch
  SCALARS,  # (t [s], h [s])
- TD) = range(18)  # tau_d at the 2 substeps + 1 stage times t_j, t_j + h/2, ...
+ TD) = range(18)  # tau_d at the 2 S + 1 stage times t_j, t_j + h/2, t_j + h of substep j
 Q_OF_STAGE = (Q0, QA, QB, QA)  # row of q_i for stage i (flat q)
 
 
@@ -58,13 +58,6 @@ def param_arrays(n: int, nq: int) -> tuple[np.ndarray, np.ndarray]:
     I = np.zeros(I_SIZE, dtype=np.int64)
     I[N], I[NQ], I[FLAT] = n, nq, nq == n
     return np.zeros(ENV * n + 3 * 36 + 6), I
-
-
-def pack_friction(P, I, viscous, coulomb, coulomb_on: bool) -> None:
-    n = I[N]
-    P[VISCOUS * n:(VISCOUS + 1) * n] = viscous
-    P[COULOMB_P * n:(COULOMB_P + 1) * n] = coulomb
-    I[COULOMB] = bool(coulomb_on)
 
 
 def pack_disturbance(P, I, mode: int, sines=None) -> None:
@@ -99,7 +92,7 @@ def _wrench(X, J6, v, W, P, I):
     oX = oK + m * m
     oU = oX + m
     oD = oU + m * s
-    F_e, d, F, G = W[FE], W[T1], W[T2], W[T3]
+    F_e, d, F, damp = W[FE], W[T1], W[T2], W[T3]
     for k in range(m):
         d[k] = X[I[ROWS + k]] - P[oX + k]
     for r in range(m):  # raw = K_e (X - X_e)
@@ -125,7 +118,7 @@ def _wrench(X, J6, v, W, P, I):
             if F[c] < 0.0:
                 F[c] = 0.0
     else:
-        dX, damp = W[T4], G
+        dX = W[T4]
         for r in range(m):  # dX = J v
             acc = 0.0
             for k in range(n):
@@ -231,7 +224,7 @@ def rk4_stage(g, a, X, J6, W, P, I):
     # u_i = tau - J^T F_e - F_n(v_i) - tau_d(t_i)
     _wrench(X, J6, vs, W, P, I)
     u, F_e, tau = W[U], W[FE], W[TAU]
-    coulomb, dist = I[COULOMB] != 0, I[DISTURBANCE] != 0
+    coulomb, dist = I[COULOMB_ON] != 0, I[DISTURBANCE] != 0
     for k in range(n):
         JtF = 0.0
         for r in range(m):
@@ -240,7 +233,7 @@ def rk4_stage(g, a, X, J6, W, P, I):
         if coulomb:
             x = vs[k]
             sign = 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x * 0.0)  # np.sign: 0 at 0, nan at nan
-            f = f + P[COULOMB_P * n + k] * sign
+            f = f + P[COULOMB * n + k] * sign
         x = tau[k] - JtF - f
         if dist:
             x = x - W[row, k]
@@ -255,3 +248,23 @@ def rk4_stage(g, a, X, J6, W, P, I):
         dq = W[DQ]
         for k in range(n):
             dq[k] = c * step[k]
+
+
+_warm = False
+
+
+def warm() -> None:
+    """Compile the kernels, or load them from numba's cache, for the plant's argument
+    types; once per process (a plant calls it at construction, so that the first
+    control periods do not pay for it)."""
+    global _warm
+    if _warm:
+        return
+    P, I = param_arrays(1, 1)
+    W = work_array(1, 1, 1)
+    I[SUBSTEPS] = 1
+    X, J6, v = np.zeros(3), np.zeros((6, 1)), np.zeros(1)
+    rk4_stage(-1, v, X, J6, W, P, I)
+    rk4_start(v, v, v, 0.0, 1e-3, W, P, I)
+    rk4_stage(0, v, X, J6, W, P, I)
+    _warm = True
