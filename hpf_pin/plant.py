@@ -24,7 +24,6 @@ import numpy as np
 import pinocchio as pin
 
 from .environment import ContactEnvironment
-from .kernels import plant as kernels
 from .robot import RobotModel
 from .trajectories import Sine, VectorTrajectory
 
@@ -32,6 +31,15 @@ __all__ = ["Plant"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _F64 = np.dtype(np.float64)
+kernels = None  # hpf_pin.kernels.plant, imported (and numba with it) by the first plant
+
+
+def _import_kernels() -> None:
+    global kernels
+    if kernels is None:
+        from .kernels import plant
+
+        kernels = plant
 
 
 class Plant:
@@ -55,6 +63,7 @@ class Plant:
         substeps: int = 2,
         integrator: Literal["rk4", "semi_implicit"] = "rk4",
     ):
+        _import_kernels()
         self.robot = robot
         n = robot.n
         self._model = robot.model
@@ -188,6 +197,7 @@ class Plant:
         return state
 
     def __setstate__(self, state) -> None:
+        _import_kernels()  # unpickled in a fresh process
         self.__dict__.update(state)
         self._make_views()
 

@@ -10,13 +10,13 @@ process instead, silently, and compute the same.
 
 from __future__ import annotations
 
-import numba
-
 __all__ = ["njit"]
 
 
 def njit(fn):
     """``numba.njit(cache=True)(fn)``, or uncached where no cache location is writable."""
+    import numba  # here: importing hpf_pin does not import numba (about 0.2 s)
+
     try:
         return numba.njit(cache=True)(fn)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available for file ..."
