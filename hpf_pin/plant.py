@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from .environment import ContactEnvironment
+from .errors import DimensionError
 from .robot import RobotModel
 from .trajectories import Sine, VectorTrajectory
 
@@ -248,6 +249,8 @@ class Plant:
         t, q = self.t, self.q
         if type(tau) is not np.ndarray or tau.shape != v0.shape or tau.dtype is not _F64:
             tau = np.broadcast_to(np.asarray(tau, float), v0.shape).copy()  # the kernel reads n values
+        if self.v.shape != v0.shape:
+            self._bad_velocity()
         J6, self._measured = self._measured, None  # the frame Jacobian at the current state, from measure()
         if J6 is None:
             cjj(model, data, q)
@@ -289,6 +292,9 @@ class Plant:
             t += h
         self.q, self.v, self.t = q, v0.copy(), t
 
+    def _bad_velocity(self):
+        raise DimensionError(f"plant.v: expected {self.robot.n} joint velocities, got shape {np.shape(self.v)}")
+
     def _sample_disturbance(self, t: float, h: float) -> None:
         """tau_d at the stage times t_j, t_j + h/2, t_j + h of each substep, into W."""
         W, n, tj = self._W, self.robot.n, t
@@ -328,6 +334,8 @@ class Plant:
         """What leaves the plant: (q (nq,), F_e [N])."""
         if self._fast:
             model, data, fid = self._model, self._data, self._fid
+            if self.v.shape != self._views[1].shape:
+                self._bad_velocity()
             pin.computeJointJacobians(model, data, self.q)
             X = pin.updateFramePlacement(model, data, fid).translation
             J6 = pin.getFrameJacobian(model, data, fid, _LWA)

@@ -16,6 +16,7 @@ import pytest
 
 from hpf_pin.descriptions import find_robot
 from hpf_pin.environment import ContactEnvironment
+from hpf_pin.errors import DimensionError
 from hpf_pin.manifold import is_continuous
 from hpf_pin.plant import Plant
 from hpf_pin.robot import RobotModel
@@ -253,3 +254,14 @@ def test_pose_task_takes_the_numpy_path():
                     plane=(X0[:3] + [0.0, 0.0, 1e-3], np.array([0.0, 0.0, -1.0]), K_PLANE, 0.0))
     assert_same(got, ref, rtol=1e-11)
     assert env.in_contact(plant.measure()[1])
+
+
+def test_a_velocity_of_the_wrong_size_is_refused(arms):
+    robot = arms["two_link"]
+    q0, env, _, _ = setup(robot, "two_link", "contact")
+    plant = Plant(robot, env, q0, np.zeros(2))
+    plant.v = np.zeros(3)
+    with pytest.raises(DimensionError):
+        plant.measure()
+    with pytest.raises(DimensionError):
+        plant.step(np.zeros(2), DT)
