@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from . import njit
 
 __all__ = ["rbf_features", "robust_switch", "SIGN", "SAT"]
 
 SIGN, SAT = 0, 1  # robust term kinds: sgn(x), sat(x / phi)
 
 
-@njit(cache=True)
+@njit
 def rbf_features(x, centres, inv_w2, offset, scale):
     """xi_j = exp(-||S (x - o) - c_j||^2 / delta_j^2), shape (N,); empty offset/scale: none."""
     d = x.shape[0]
@@ -33,7 +34,7 @@ def rbf_features(x, centres, inv_w2, offset, scale):
     return out
 
 
-@njit(cache=True)
+@njit
 def robust_switch(x, kind, phi):
     """sgn(x) (kind SIGN) or sat(x / phi) (kind SAT), elementwise."""
     out = np.empty(x.shape[0])

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from . import njit
 from .common import rbf_features, robust_switch
 
 __all__ = ["hybrid_reference", "hpftc_torque", "hpftc_step"]
 
 
-@njit(cache=True)
+@njit
 def hybrid_reference(J, dJ, X, v_hat, F, e_post, K, Kp, Km, K_pp, K_fp, K_np, damping, jdot,
                      F_d, dF_d, ddF_d, X_d, dX_d, ddX_d, dx_d, ddx_d):
     """(J+, J-, X^_2, e_F, e_X, e^_F2, e^_X2, dq_r, ddq_r, s^); see controllers/hybrid.py.
@@ -43,7 +43,7 @@ def hybrid_reference(J, dJ, X, v_hat, F, e_post, K, Kp, Km, K_pp, K_fp, K_np, da
     return Jp, Jm, X2, e_F, e_X, e_F2, e_X2, dq_r, ddq_r, s_hat
 
 
-@njit(cache=True)
+@njit
 def hpftc_torque(M, C, G, dq_r, ddq_r, s_hat, tau_e, xin, centres, inv_w2, offset, scale, W, K_d, rho,
                  kind, phi, gamma, dt):
     """tau = M0 ddq_r + C0 dq_r + G0 - K_d s^ + tau_e + W^T xi + v_c [N m]; W^ -= dt gamma xi s^^T in place."""
@@ -58,7 +58,7 @@ def hpftc_torque(M, C, G, dq_r, ddq_r, s_hat, tau_e, xin, centres, inv_w2, offse
     return tau
 
 
-@njit(cache=True)
+@njit
 def hpftc_step(J, dJ, X, M, C, G, v_hat, F, tau_e, e_post, K, Kp, Km, K_pp, K_fp, K_np, damping, jdot,
                F_d, dF_d, ddF_d, X_d, dX_d, ddX_d, dx_d, ddx_d, xin, centres, inv_w2, offset, scale, W, K_d,
                rho, kind, phi, gamma, dt):

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from . import njit
 
 __all__ = ["over_limit", "diverged"]
 
 
-@njit(cache=True)
+@njit
 def over_limit(tau, limit):
     """Whether any |tau_i| exceeds limit_i [N m]."""
     for i in range(tau.shape[0]):
@@ -17,7 +18,7 @@ def over_limit(tau, limit):
     return False
 
 
-@njit(cache=True)
+@njit
 def diverged(tau, v_hat, v, v_max):
     """0 if fine; 1 for a non-finite torque or |v^| above v_max; 2 for |v| above v_max (or NaN)."""
     for i in range(tau.shape[0]):

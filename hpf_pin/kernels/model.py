@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from . import njit
 
 __all__ = ["symmetric_from_upper", "manipulability"]
 
 
-@njit(cache=True)
+@njit
 def symmetric_from_upper(M):
     """A symmetric copy of M from its upper triangle (CRBA fills only that) [kg m^2]."""
     n = M.shape[0]
@@ -20,7 +21,7 @@ def symmetric_from_upper(M):
     return out
 
 
-@njit(cache=True)
+@njit
 def manipulability(J):
     """Yoshikawa's measure sqrt(det(J J^T)) of a task Jacobian [-]."""
     d = np.linalg.det(J @ J.T)

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from . import njit
 from .common import rbf_features, robust_switch
 
 __all__ = ["nno_model_part", "nno_correct"]
 
 
-@njit(cache=True)
+@njit
 def nno_model_part(M, u, xin, centres, inv_w2, offset, scale, W, rho, psi_M):
     """(a = M0^-1 u [rad/s^2], xi, xi W [rad/s^2], robust gain [rad/s^2], lambda_min(M0^-1)).
 
@@ -29,7 +29,7 @@ def nno_model_part(M, u, xin, centres, inv_w2, offset, scale, W, rho, psi_M):
     return a, xi, xiW, gain, lam
 
 
-@njit(cache=True)
+@njit
 def nno_correct(x1t, x2, a, xi, xiW, gain, K1, K2, W, gamma, dt, kind, phi):
     """(dx^2/dt [rad/s^2]) with the innovation x~1 [rad]; W^ += dt gamma xi x~1^T in place (Eq. 27)."""
     v_o = gain * robust_switch(x1t, kind, phi)
