@@ -69,10 +69,12 @@ def main() -> None:
         cfg = load_config(path)
         sim = build_scenario(cfg)
         best = None
-        for _ in range(args.repeat):
-            r = sim.run(timing=True)
+        for _ in range(args.repeat):  # the step time: untimed runs (the timing hooks cost a little)
+            r = sim.run()
             if best is None or r.wall_time_s < best.wall_time_s:
                 best = r
+        split = sim.run(timing=True).timing  # the split per component, from a timed run
+        best.timing = {**split, "step_us": 1e6 * best.wall_time_s / best.steps}
         bare = bare_loop(sim, min(best.steps, 3000))
         m = compute_metrics(best)
         rows.append((cfg.name, best, bare, m))
@@ -84,8 +86,8 @@ def main() -> None:
               f"{tm['model_us']:>7.1f} {tm['observer_us']:>8.1f} {tm['controller_us']:>8.1f} {1e6 * bare:>8.1f} "
               f"{tm['step_us'] / (1e6 * bare):>6.2f} {m['rms_force_error']:>8.4f} "
               f"{1e3 * m['rms_position_error']:>9.4f}")
-    print("per-step times in microseconds; 'model' is the nominal/kinematic terms, contact split and "
-          "references of one period; 'ratio' = step / bare loop of the same Pinocchio calls.")
+    print("per-step times in microseconds: 'step' from untimed runs, the split from a timed run; 'model' is "
+          "the nominal/kinematic terms of one period; 'ratio' = step / bare loop of the same Pinocchio calls.")
     if args.json:
         Path(args.json).write_text(json.dumps([record(name, r, bare, m) for name, r, bare, m in rows], indent=2) + "\n")
         print(f"wrote {args.json}")

@@ -247,7 +247,7 @@ class Plant:
         S = self._substeps
         h = dt / S
         t, q = self.t, self.q
-        if type(tau) is not np.ndarray or tau.shape != v0.shape or tau.dtype is not _F64:
+        if type(tau) is not np.ndarray or tau.shape != v0.shape or tau.dtype != _F64:
             tau = np.broadcast_to(np.asarray(tau, float), v0.shape).copy()  # the kernel reads n values
         if self.v.shape != v0.shape:
             self._bad_velocity()

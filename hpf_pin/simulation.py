@@ -21,6 +21,7 @@ import numpy as np
 from .controllers import Controller, Reference
 from .environment import ContactEnvironment
 from .errors import DivergenceError
+from .kernels.loop import contact_split
 from .observers import Observer
 from .plant import Plant
 from .robot import ModelTerms, RobotModel
@@ -155,6 +156,7 @@ class Simulation:
         self.effort_limit = plant.robot.effort_limit  # [N m]
         self.with_dJ = bool(getattr(controller, "needs_jdot", True))  # dJ only for those that use it
         self._ref = ReferenceTable(refs, dt)
+        self._U_s = np.ascontiguousarray(env.U_s)
 
     def reset(self) -> None:
         self._ref = ReferenceTable(self.refs, self.dt)
@@ -171,8 +173,7 @@ class Simulation:
     def control(self, k: int, t: float, q, F_e, q_hat, v_hat, ref: Reference, limit=None, v=None) -> Period:
         """Model terms and the controller's torque at a measurement and an estimate."""
         terms = self.model_terms(q, v_hat)
-        F = self.env.force(F_e)
-        tau_e = terms.J.T @ F_e
+        F, tau_e = contact_split(terms.J, F_e, self._U_s)  # U_s^T F_e [N], J^T F_e [N m]
         tau_cmd = self.controller.step(t, q, v_hat, F, tau_e, terms, ref)
         tau = tau_cmd if limit is None else limit(t, tau_cmd)
         return Period(k, t, q, v, F_e, q_hat, v_hat, terms, F, tau_e, ref, tau_cmd, tau)

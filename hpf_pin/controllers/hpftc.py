@@ -61,7 +61,7 @@ class HPFTC(RBFHybridController):
         tau, self.s_hat = hpftc_step(terms.J, dJ, terms.X, terms.M, terms.C, terms.G, v_hat, F, tau_e, e_post,
                                      r.K, r.K_plus, r.K_minus, r.K_pp, r.K_fp, K_np, r.damping,
                                      r.jdot_feedforward, ref.F_d, ref.dF_d, ref.ddF_d, ref.X_d, ref.dX_d,
-                                     ref.ddX_d, ref.dx_d, ref.ddx_d, self.net_input(q, v_hat), net.centres,
+                                     ref.ddX_d, ref.dx_d, ref.ddx_d, self.robot.chart(q), self._xin, net.centres,
                                      net._inv_w2, net.offset_k, net.scale_k, self.W, self.K_d, self.rho,
                                      self._kind, self._phi, self.gamma, self.dt)
         return tau

@@ -6,7 +6,7 @@ import numpy as np
 
 from . import njit
 
-__all__ = ["over_limit", "diverged"]
+__all__ = ["over_limit", "diverged", "contact_split"]
 
 
 @njit
@@ -31,3 +31,19 @@ def diverged(tau, v_hat, v, v_max):
         if not abs(v[i]) <= v_max:
             return 2
     return 0
+
+
+@njit
+def contact_split(J, F_e, U_s):
+    """(F = U_s^T F_e [N] (s,), tau_e = J^T F_e [N m] (n,)) from the measured contact force (m,)."""
+    m, n = J.shape
+    s = U_s.shape[1]
+    F = np.zeros(s)
+    tau_e = np.zeros(n)
+    for i in range(m):
+        f = F_e[i]
+        for k in range(s):
+            F[k] += U_s[i, k] * f
+        for j in range(n):
+            tau_e[j] += J[i, j] * f
+    return F, tau_e

@@ -11,13 +11,20 @@ __all__ = ["nno_model_part", "nno_correct"]
 
 
 @njit
-def nno_model_part(M, u, xin, centres, inv_w2, offset, scale, W, rho, psi_M):
+def nno_model_part(M, u, C, G, nominal_term, q_chart, x2, xin, centres, inv_w2, offset, scale, W, rho, psi_M):
     """(a = M0^-1 u [rad/s^2], xi, xi W [rad/s^2], robust gain [rad/s^2], lambda_min(M0^-1)).
 
-    The gain is rho_o + psi_M ||a|| / (lambda_min(M0^-1) - psi_M) (Eq. 28); with psi_M = 0
-    the eigenvalue is not computed (returned as inf).
+    u = tau - tau_e [- C0 x^2 - G0 with ``nominal_term``]; the network input is
+    (chart(q), x^2) (written into ``xin``). The gain is rho_o + psi_M ||a|| /
+    (lambda_min(M0^-1) - psi_M) (Eq. 28); with psi_M = 0 the eigenvalue is not computed (inf).
     """
+    if nominal_term:
+        u = u - C @ x2 - G
     a = np.linalg.solve(M, u)
+    n = x2.shape[0]
+    for i in range(n):
+        xin[i] = q_chart[i]
+        xin[n + i] = x2[i]
     xi = rbf_features(xin, centres, inv_w2, offset, scale)
     xiW = xi @ W
     lam = np.inf
@@ -30,8 +37,11 @@ def nno_model_part(M, u, xin, centres, inv_w2, offset, scale, W, rho, psi_M):
 
 
 @njit
-def nno_correct(x1t, x2, a, xi, xiW, gain, K1, K2, W, gamma, dt, kind, phi):
-    """(dx^2/dt [rad/s^2]) with the innovation x~1 [rad]; W^ += dt gamma xi x~1^T in place (Eq. 27)."""
+def nno_correct(x1t, x1, x2, a, xi, xiW, gain, K1, K2, W, gamma, dt, kind, phi, semi_implicit):
+    """(x^1 + dt x^2 step [rad], new x^2 [rad/s]) with the innovation x~1 [rad]; W^ += dt gamma xi x~1^T.
+
+    The first is the step dq to integrate x^1 by (q (+) dq on the joint manifold).
+    """
     v_o = gain * robust_switch(x1t, kind, phi)
     dx2 = -K1 * x2 + K2 * x1t + a + xiW + v_o
     if gamma != 0.0:
@@ -39,4 +49,7 @@ def nno_correct(x1t, x2, a, xi, xiW, gain, K1, K2, W, gamma, dt, kind, phi):
         for i in range(xi.shape[0]):
             for j in range(x1t.shape[0]):
                 W[i, j] += g * xi[i] * x1t[j]
-    return dx2
+    if semi_implicit:
+        x2n = x2 + dt * dx2
+        return dt * x2n, x2n
+    return dt * x2, x2 + dt * dx2

@@ -89,6 +89,8 @@ class NNObserver(Observer):
         self._current = cfg.innovation == "current"
         self.net = cfg.rbf
         self._kind, self._phi = robust_kind(cfg.robust)
+        self._flat = robot.nq == robot.n  # q is a plain vector: q (-) x = q - x, q (+) d = q + d
+        self._semi = cfg.integrator == "semi_implicit"
         if self.psi_M > 0.0:
             lam0 = 1.0 / np.linalg.eigvalsh(robot.mass_matrix(np.asarray(ctx.q0, dtype=float)))[-1]
             if self.psi_M >= lam0:
@@ -133,15 +135,10 @@ class NNObserver(Observer):
 
     def _model_part(self, q, tau, tau_e, terms: ModelTerms):
         """(a, xi, xi W, robust gain) of Eqs. (14) and (28) over the period [rad/s^2, -, rad/s^2, rad/s^2]."""
-        u = tau - tau_e
-        if self._nominal_term:
-            u = u - terms.C @ self.x2 - terms.G
-        xin = self._xin
-        n = self.n
-        xin[:n] = self.robot.chart(q)
-        xin[n:] = self.x2
         net = self.net
-        a, xi, xiW, gain, lam = nno_model_part(terms.M, u, xin, net.centres, net._inv_w2, net.offset_k,
+        q_chart = q if self._flat else self.robot.chart(q)
+        a, xi, xiW, gain, lam = nno_model_part(terms.M, tau - tau_e, terms.C, terms.G, self._nominal_term, q_chart,
+                                               self.x2, self._xin, net.centres, net._inv_w2, net.offset_k,
                                                net.scale_k, self.W, self.rho, self.psi_M)
         if self.psi_M > 0.0 and not lam > self.psi_M:
             raise FloatingPointError(f"observer.psi_M = {self.psi_M:g} reached lambda_min(M0^-1) = {lam:.4g}")
@@ -149,14 +146,9 @@ class NNObserver(Observer):
 
     def _correct(self, q_meas, part) -> None:
         """The semi-implicit (or explicit) Euler step with the innovation from ``q_meas``."""
-        dt, robot = self.dt, self.robot
+        robot = self.robot
         a, xi, xiW, gain = part
-        x1t = robot.difference(self.x1, q_meas)  # x~1 = q (-) x^1 [rad]
-        dx2 = nno_correct(x1t, self.x2, a, xi, xiW, gain, self.K1, self.K2, self.W, self.gamma, dt,
-                          self._kind, self._phi)
-        if self.cfg.integrator == "semi_implicit":
-            self.x2 = self.x2 + dt * dx2
-            self.x1 = robot.integrate(self.x1, dt * self.x2)
-        else:
-            self.x1 = robot.integrate(self.x1, dt * self.x2)
-            self.x2 = self.x2 + dt * dx2
+        x1t = q_meas - self.x1 if self._flat else robot.difference(self.x1, q_meas)  # x~1 = q (-) x^1 [rad]
+        dq, self.x2 = nno_correct(x1t, self.x1, self.x2, a, xi, xiW, gain, self.K1, self.K2, self.W, self.gamma,
+                                  self.dt, self._kind, self._phi, self._semi)
+        self.x1 = self.x1 + dq if self._flat else robot.integrate(self.x1, dq)
