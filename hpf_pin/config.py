@@ -14,12 +14,13 @@ from __future__ import annotations
 import os
 import re
 from pathlib import Path
-from typing import Annotated, Literal, Optional, Union
+from typing import Annotated, Literal, Optional, Union, get_args
 
 import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from . import trajectories as T
 from .errors import ConfigError
 from .methods import ControllerConfig, ObserverConfig
 from .schema import Gain, Num, Strict, Vec
@@ -90,11 +91,25 @@ class Perturbation(BaseModel):
 
 
 # ------------------------------------------------------------ trajectories
+TRAJECTORIES: dict[str, type] = {}  # type string -> spec class; each spec builds its trajectory
+
+
+def trajectory(cls):
+    """Register a trajectory spec (its ``type`` string and ``build()``, in one class)."""
+    TRAJECTORIES[get_args(cls.model_fields["type"].annotation)[0]] = cls
+    return cls
+
+
+@trajectory
 class ConstantSpec(Strict):
     type: Literal["constant"] = "constant"
     value: Num
 
+    def build(self):
+        return T.Constant(self.value)
 
+
+@trajectory
 class RampSpec(Strict):
     type: Literal["ramp"]
     start: Num
@@ -102,7 +117,11 @@ class RampSpec(Strict):
     t0: Num = 0.0  # [s]
     t1: Num = 1.0  # [s]
 
+    def build(self):
+        return T.Ramp(self.start, self.end, self.t0, self.t1)
 
+
+@trajectory
 class SineSpec(Strict):
     """offset + amplitude sin(omega t + phase); give ``omega`` [rad/s] or ``frequency`` [Hz]."""
 
@@ -119,13 +138,22 @@ class SineSpec(Strict):
             raise ValueError("give exactly one of omega [rad/s] or frequency [Hz]")
         return self
 
+    def build(self):
+        w = self.omega if self.omega is not None else 2.0 * np.pi * self.frequency
+        return T.Sine(self.amplitude, w, self.phase, self.offset)
 
+
+@trajectory
 class PiecewiseLinearSpec(Strict):
     type: Literal["piecewise_linear"]
     times: Vec  # [s]
     values: Vec
 
+    def build(self):
+        return T.PiecewiseLinear(self.times, self.values)
 
+
+@trajectory
 class ExpRiseSpec(Strict):
     """initial + amplitude (1 - exp(-rate t))."""
 
@@ -134,7 +162,11 @@ class ExpRiseSpec(Strict):
     rate: Num = Field(1.0, gt=0)  # [1/s]
     initial: Num = 0.0
 
+    def build(self):
+        return T.ExpRise(self.amplitude, self.rate, self.initial)
 
+
+@trajectory
 class TriangleSpec(Strict):
     """Triangle wave starting at ``low``, peaking at ``high`` at period/2 (Eq. 62)."""
 
@@ -143,11 +175,11 @@ class TriangleSpec(Strict):
     high: Num
     period: Num = Field(2.0, gt=0)  # [s]
 
+    def build(self):
+        return T.Triangle(self.low, self.high, self.period)
 
-TrajectorySpec = Annotated[
-    Union[ConstantSpec, RampSpec, SineSpec, PiecewiseLinearSpec, ExpRiseSpec, TriangleSpec],
-    Field(discriminator="type"),
-]
+
+TrajectorySpec = Annotated[Union[tuple(TRAJECTORIES.values())], Field(discriminator="type")]
 
 
 def _constant_shorthand(v):

@@ -27,7 +27,7 @@ from .plant import Plant
 from .robot import RobotModel
 from .schema import as_vector
 from .simulation import References, RunOptions, Simulation
-from .trajectories import Constant, ExpRise, PiecewiseLinear, Ramp, Sine, Triangle, VectorTrajectory
+from .trajectories import Constant, VectorTrajectory
 
 __all__ = ["build_scenario", "build_trajectory", "Models", "build_models"]
 
@@ -36,21 +36,7 @@ def build_trajectory(specs, size: int, field: str) -> VectorTrajectory:
     """A VectorTrajectory of ``size`` components from config specs."""
     if len(specs) != size:
         raise ConfigError(f"{field}: expected {size} trajectories, got {len(specs)}")
-    out = []
-    for sp in specs:
-        if sp.type == "constant":
-            out.append(Constant(sp.value))
-        elif sp.type == "ramp":
-            out.append(Ramp(sp.start, sp.end, sp.t0, sp.t1))
-        elif sp.type == "sine":
-            w = sp.omega if sp.omega is not None else 2.0 * np.pi * sp.frequency
-            out.append(Sine(sp.amplitude, w, sp.phase, sp.offset))
-        elif sp.type == "piecewise_linear":
-            out.append(PiecewiseLinear(sp.times, sp.values))
-        elif sp.type == "exp_rise":
-            out.append(ExpRise(sp.amplitude, sp.rate, sp.initial))
-        elif sp.type == "triangle":
-            out.append(Triangle(sp.low, sp.high, sp.period))
+    out = [sp.build() for sp in specs]
     return VectorTrajectory(out)
 
 
