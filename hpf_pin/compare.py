@@ -188,6 +188,90 @@ def _finite(entries: Sequence[dict], *keys: str) -> bool:
 _SHORT = "The runs are too short (or diverged) for the windows that decide it"
 
 
+def _claim_1(entries, ref) -> Claim:
+    """Claim 1: HPFTC's force and position errors against IHPFC's and NNBRHFPC's."""
+    text = "HPFTC's steady-state force and position errors are smaller than IHPFC's and NNBRHFPC's."
+    rivals = _by(entries, "ihpfc") + _by(entries, "nnbrhfpc")
+    if ref is None or not rivals:
+        return Claim(1, text, "not tested here", "It needs an HPFTC run and an IHPFC or NNBRHFPC run")
+    elif not _finite([ref] + rivals, "rms_force_error", "rms_position_error"):
+        return Claim(1, text, "not tested here", _SHORT)
+    else:
+        ok, parts = True, []
+        for r in rivals:
+            f_ok = ref["rms_force_error"] < r["rms_force_error"]
+            x_ok = ref["rms_position_error"] < r["rms_position_error"]
+            ok &= f_ok and x_ok
+            parts.append(f"{r['name']}: {_fmt(r['rms_force_error'], 'N')}, {_fmt(r['rms_position_error'], 'mm', 1e3)}")
+        ev = (f"RMS over t >= 2 s, force and position error: {ref['name']} {_fmt(ref['rms_force_error'], 'N')}, "
+              f"{_fmt(ref['rms_position_error'], 'mm', 1e3)}; " + "; ".join(parts))
+        return Claim(1, text, "holds" if ok else "does not hold", ev)
+
+
+def _claim_2(entries, ref) -> Claim:
+    """Claim 2: the NNO's velocity estimation error against the HGO's."""
+    text = "The NNO's velocity estimation error is smaller than the HGO's."
+    nno, hgo = _by(entries, observer="nno"), _by(entries, observer="hgo")
+    if not nno or not hgo:
+        return Claim(2, text, "not tested here", "It needs an NNO run and an HGO run")
+    elif not _finite(nno + hgo, "rms_velocity_estimation_error"):
+        return Claim(2, text, "not tested here", _SHORT)
+    else:
+        ok = max(e["rms_velocity_estimation_error"] for e in nno) < min(e["rms_velocity_estimation_error"] for e in hgo)
+        ev = "RMS ||v - v^|| over t >= 2 s: " + "; ".join(
+            f"{e['name']} {_fmt(e['rms_velocity_estimation_error'], 'rad/s')}" for e in nno + hgo)
+        if len({e["controller"] for e in nno + hgo}) > 1:
+            ev += " (the observers run with different controllers here, so the torques they see differ too)"
+        return Claim(2, text, "holds" if ok else "does not hold", ev)
+
+
+def _claim_3(entries, ref) -> Claim:
+    """Claim 3: NNAHPFC settles later than HPFTC and chatters at the start."""
+    text = "NNAHPFC takes longer to settle than HPFTC, and chatters at the start."
+    nna = _by(entries, "nnahpfc")
+    if ref is None or not nna:
+        return Claim(3, text, "not tested here", "It needs an HPFTC run and an NNAHPFC run")
+    elif not _finite([ref] + nna, "chatter_force_start", "chatter_force_steady"):
+        return Claim(3, text, "not tested here", _SHORT)
+    else:
+        ok, parts = True, []
+        for r in nna:
+            later = _settled_later(r["settling_time"], ref["settling_time"])
+            ch = (r["chatter_force_start"] >= CHATTER_FACTOR * r["chatter_force_steady"]
+                  and r["chatter_force_start"] >= CHATTER_FACTOR * ref["chatter_force_start"])
+            ok &= bool(later) and ch
+            parts.append(f"{r['name']}: {_settles(r['settling_time'])}"
+                         f"{' (later: yes)' if later else ' (later: no)' if later is False else ' (neither settles)'}, "
+                         f"chatter of the force error at the start {_fmt(r['chatter_force_start'], 'N')} vs "
+                         f"{_fmt(r['chatter_force_steady'], 'N')} in steady state and "
+                         f"{_fmt(ref['chatter_force_start'], 'N')} for {ref['name']} "
+                         f"(chatters: {'yes' if ch else 'no'})")
+        ev = f"{ref['name']} {_settles(ref['settling_time'])}; " + "; ".join(parts)
+        return Claim(3, text, "holds" if ok else "does not hold", ev)
+
+
+def _claim_4(entries, ref) -> Claim:
+    """Claim 4: NNBRHFPC chatters around t = 1 s."""
+    text = "NNBRHFPC chatters around t = 1 s."
+    nnb = _by(entries, "nnbrhfpc")
+    if ref is None or not nnb:
+        return Claim(4, text, "not tested here", "It needs an HPFTC run and an NNBRHFPC run")
+    elif not _finite([ref] + nnb, "chatter_force_kink", "chatter_force_steady"):
+        return Claim(4, text, "not tested here", _SHORT)
+    else:
+        ok, parts = True, []
+        for r in nnb:
+            ch = (r["chatter_force_kink"] >= CHATTER_FACTOR * r["chatter_force_steady"]
+                  and r["chatter_force_kink"] >= CHATTER_FACTOR * ref["chatter_force_kink"])
+            ok &= ch
+            parts.append(f"{r['name']}: {_fmt(r['chatter_force_kink'], 'N')} in 0.9-1.1 s vs "
+                         f"{_fmt(r['chatter_force_steady'], 'N')} in steady state "
+                         f"(chatters: {'yes' if ch else 'no'})")
+        ev = ("Chatter of the force error (RMS step-to-step difference): " + "; ".join(parts)
+              + f"; {ref['name']}: {_fmt(ref['chatter_force_kink'], 'N')} in 0.9-1.1 s")
+        return Claim(4, text, "holds" if ok else "does not hold", ev)
+
+
 def evaluate_claims(entries: Sequence[dict]) -> list[Claim]:
     """The four claims of the paper, decided on the runs present.
 
@@ -204,84 +288,7 @@ def evaluate_claims(entries: Sequence[dict]) -> list[Claim]:
     """
     hp = _by(entries, "hpftc", "nno") or _by(entries, "hpftc")
     ref = hp[0] if hp else None
-    claims = []
-
-    # 1
-    text = "HPFTC's steady-state force and position errors are smaller than IHPFC's and NNBRHFPC's."
-    rivals = _by(entries, "ihpfc") + _by(entries, "nnbrhfpc")
-    if ref is None or not rivals:
-        claims.append(Claim(1, text, "not tested here", "It needs an HPFTC run and an IHPFC or NNBRHFPC run"))
-    elif not _finite([ref] + rivals, "rms_force_error", "rms_position_error"):
-        claims.append(Claim(1, text, "not tested here", _SHORT))
-    else:
-        ok, parts = True, []
-        for r in rivals:
-            f_ok = ref["rms_force_error"] < r["rms_force_error"]
-            x_ok = ref["rms_position_error"] < r["rms_position_error"]
-            ok &= f_ok and x_ok
-            parts.append(f"{r['name']}: {_fmt(r['rms_force_error'], 'N')}, {_fmt(r['rms_position_error'], 'mm', 1e3)}")
-        ev = (f"RMS over t >= 2 s, force and position error: {ref['name']} {_fmt(ref['rms_force_error'], 'N')}, "
-              f"{_fmt(ref['rms_position_error'], 'mm', 1e3)}; " + "; ".join(parts))
-        claims.append(Claim(1, text, "holds" if ok else "does not hold", ev))
-
-    # 2
-    text = "The NNO's velocity estimation error is smaller than the HGO's."
-    nno, hgo = _by(entries, observer="nno"), _by(entries, observer="hgo")
-    if not nno or not hgo:
-        claims.append(Claim(2, text, "not tested here", "It needs an NNO run and an HGO run"))
-    elif not _finite(nno + hgo, "rms_velocity_estimation_error"):
-        claims.append(Claim(2, text, "not tested here", _SHORT))
-    else:
-        ok = max(e["rms_velocity_estimation_error"] for e in nno) < min(e["rms_velocity_estimation_error"] for e in hgo)
-        ev = "RMS ||v - v^|| over t >= 2 s: " + "; ".join(
-            f"{e['name']} {_fmt(e['rms_velocity_estimation_error'], 'rad/s')}" for e in nno + hgo)
-        if len({e["controller"] for e in nno + hgo}) > 1:
-            ev += " (the observers run with different controllers here, so the torques they see differ too)"
-        claims.append(Claim(2, text, "holds" if ok else "does not hold", ev))
-
-    # 3
-    text = "NNAHPFC takes longer to settle than HPFTC, and chatters at the start."
-    nna = _by(entries, "nnahpfc")
-    if ref is None or not nna:
-        claims.append(Claim(3, text, "not tested here", "It needs an HPFTC run and an NNAHPFC run"))
-    elif not _finite([ref] + nna, "chatter_force_start", "chatter_force_steady"):
-        claims.append(Claim(3, text, "not tested here", _SHORT))
-    else:
-        ok, parts = True, []
-        for r in nna:
-            later = _settled_later(r["settling_time"], ref["settling_time"])
-            ch = (r["chatter_force_start"] >= CHATTER_FACTOR * r["chatter_force_steady"]
-                  and r["chatter_force_start"] >= CHATTER_FACTOR * ref["chatter_force_start"])
-            ok &= bool(later) and ch
-            parts.append(f"{r['name']}: {_settles(r['settling_time'])}"
-                         f"{' (later: yes)' if later else ' (later: no)' if later is False else ' (neither settles)'}, "
-                         f"chatter of the force error at the start {_fmt(r['chatter_force_start'], 'N')} vs "
-                         f"{_fmt(r['chatter_force_steady'], 'N')} in steady state and "
-                         f"{_fmt(ref['chatter_force_start'], 'N')} for {ref['name']} "
-                         f"(chatters: {'yes' if ch else 'no'})")
-        ev = f"{ref['name']} {_settles(ref['settling_time'])}; " + "; ".join(parts)
-        claims.append(Claim(3, text, "holds" if ok else "does not hold", ev))
-
-    # 4
-    text = "NNBRHFPC chatters around t = 1 s."
-    nnb = _by(entries, "nnbrhfpc")
-    if ref is None or not nnb:
-        claims.append(Claim(4, text, "not tested here", "It needs an HPFTC run and an NNBRHFPC run"))
-    elif not _finite([ref] + nnb, "chatter_force_kink", "chatter_force_steady"):
-        claims.append(Claim(4, text, "not tested here", _SHORT))
-    else:
-        ok, parts = True, []
-        for r in nnb:
-            ch = (r["chatter_force_kink"] >= CHATTER_FACTOR * r["chatter_force_steady"]
-                  and r["chatter_force_kink"] >= CHATTER_FACTOR * ref["chatter_force_kink"])
-            ok &= ch
-            parts.append(f"{r['name']}: {_fmt(r['chatter_force_kink'], 'N')} in 0.9-1.1 s vs "
-                         f"{_fmt(r['chatter_force_steady'], 'N')} in steady state "
-                         f"(chatters: {'yes' if ch else 'no'})")
-        ev = ("Chatter of the force error (RMS step-to-step difference): " + "; ".join(parts)
-              + f"; {ref['name']}: {_fmt(ref['chatter_force_kink'], 'N')} in 0.9-1.1 s")
-        claims.append(Claim(4, text, "holds" if ok else "does not hold", ev))
-    return claims
+    return [claim(entries, ref) for claim in (_claim_1, _claim_2, _claim_3, _claim_4)]
 
 
 # ------------------------------------------------------------------ report
