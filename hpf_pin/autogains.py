@@ -99,8 +99,9 @@ def _is_auto(x) -> bool:
 def _rbf_ranges(robot, q0: np.ndarray) -> tuple[list, list]:
     lo, hi = (np.asarray(x, dtype=float) for x in robot.position_limits())
     theta0 = robot.chart(q0)
-    lo = np.maximum(lo, theta0 - np.pi)
-    hi = np.minimum(hi, theta0 + np.pi)
+    unbounded = ~(np.isfinite(lo) & np.isfinite(hi) & (hi > lo))  # e.g. a URDF's lower = upper = 0
+    lo = np.where(unbounded, theta0 - np.pi, np.maximum(lo, theta0 - np.pi))
+    hi = np.where(unbounded, theta0 + np.pi, np.minimum(hi, theta0 + np.pi))
     v = np.asarray(robot.model.velocityLimit, dtype=float)
     v = np.where((v > 0) & np.isfinite(v), v, 2.0)
     return [[float(a), float(b)] for a, b in zip(lo, hi)], [[float(-x), float(x)] for x in v]

@@ -17,10 +17,11 @@ import argparse
 import json
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Optional, Sequence
 
-from .errors import HpfPinError
+from .errors import ConfigError, HpfPinError, HpfPinWarning
 
 __all__ = ["main"]
 
@@ -75,7 +76,9 @@ def _cmd_run(args) -> int:
             _stability_warning(sim)
         print(f"hpf-pin: running {cfg.name} ({path}), {cfg.simulation.duration:g} s at dt = {cfg.simulation.dt:g} s",
               file=sys.stderr)
-        result = sim.run(progress=not args.no_progress, on_step=view)
+        with warnings.catch_warnings():  # each run warning is printed once below, in our words
+            warnings.simplefilter("ignore", HpfPinWarning)
+            result = sim.run(progress=not args.no_progress, on_step=view)
         metrics = write_run(out, result, sim.config, figure=not args.no_figure, csv=args.csv)
         if view is not None:
             view.finish(result)
@@ -86,7 +89,8 @@ def _cmd_run(args) -> int:
     for msg in metrics.get("warnings", []):
         print(f"hpf-pin: warning: {msg}", file=sys.stderr)
     wrote_figure = not args.no_figure and result.steps > 1
-    print(f"wrote {out}/metrics.json, {out}/log.npz" + (f", {out}/figure.png" if wrote_figure else ""))
+    files = ["metrics.json", "log.npz", "config.yaml"] + (["figure.png"] if wrote_figure else [])
+    print("wrote " + ", ".join(f"{out}/{f}" for f in files))
     if view is not None:
         print(f"hpf-pin: viewer drew {view.frames} frames in {view.draw_time:.2f} s; replay with: hpf-pin view {out}",
               file=sys.stderr)
@@ -122,16 +126,13 @@ def _cmd_inspect(args) -> int:
 
     target = args.target
     if target and not _is_config(target):  # a robot: inspect the scenario `hpf-pin init` would write
-        from .config import parse_config
-        from .init import scenario_for
-
-        res = scenario_for(target)
-        base = Path(target).resolve().parent if Path(target).is_file() else Path.cwd()
-        cfg = parse_config(res.data, base, source=f"hpf-pin init {target}")
+        _, sim = _init_scenario(target, ee=args.ee, target_force=args.target_force)
     else:
-        cfg = load_config(Path(target) if target else preset_path("paper"))
-    sim = build_scenario(cfg)
-    report = inspect_scenario(sim, str(cfg.urdf_path()), stream=None if args.json else sys.stdout)
+        if args.ee is not None or args.target_force is not None:
+            raise ConfigError("--ee, --target-force: only for a robot (an example-robot-data name or a URDF), "
+                              f"not for the config {target or 'preset'}")
+        sim = build_scenario(load_config(Path(target) if target else preset_path("paper")))
+    report = inspect_scenario(sim, str(sim.config.urdf_path()), stream=None if args.json else sys.stdout)
     if args.json:
         print(json.dumps(_finite(report)))
     return 0
@@ -186,10 +187,22 @@ def _cmd_serve(args) -> int:
     return serve(["--host", args.host])
 
 
-def _cmd_init(args) -> int:
-    from .init import scenario_for, write_config
+def _init_scenario(robot: str, ee=None, target_force=None):
+    """(InitResult, its built Simulation) of `hpf-pin init ROBOT`, validated before anything is written."""
+    from .config import parse_config
+    from .init import scenario_for
+    from .scenario import build_scenario
 
-    result = scenario_for(args.robot, ee=args.ee, target_force=args.target_force)
+    res = scenario_for(robot, ee=ee, target_force=target_force)
+    cfg = parse_config(res.data, Path.cwd(), source=f"hpf-pin init {robot}")
+    return res, build_scenario(cfg)
+
+
+def _cmd_init(args) -> int:
+    from .init import write_config
+    from .stability import check_stability
+
+    result, sim = _init_scenario(args.robot, ee=args.ee, target_force=args.target_force)
     out = Path(args.out) if args.out else Path(f"{result.name}.yaml")
     write_config(result, out, overwrite=args.overwrite)
     locked = ", ".join(f"{k} = {v:g}" for k, v in result.locked.items()) or "none"
@@ -197,13 +210,8 @@ def _cmd_init(args) -> int:
     print(f"  tool frame {result.ee_frame}; {len(result.joints)} joints {', '.join(result.joints)}; locked: {locked}")
     print(f"  q0 = {list(result.q0)} (manipulability {result.manipulability:.3g})")
     print(f"  task axes {list(result.task_axes)}; plane normal {result.normal_axis}; F_d = {result.F_d:g} N "
-          f"(the arm holds {result.F_hold:.4g} N there at q0)")
-    from .config import load_config
-    from .scenario import build_scenario
-    from .stability import check_stability
-
-    rep = check_stability(build_scenario(load_config(out)))
-    print(f"  {rep.summary()}")
+          f"(the arm holds at least {result.F_hold:.4g} N there at q0)")
+    print(f"  {check_stability(sim).summary()}")
     return 0
 
 
@@ -237,8 +245,16 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line errors (status 2)."""
+
+    def error(self, message: str):
+        print(f"hpf-pin: error: {self.prog}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="hpf-pin", description="Observer-based hybrid position/force control on URDF arms")
+    p = _Parser(prog="hpf-pin", description="Observer-based hybrid position/force control on URDF arms")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run one scenario (default: the paper's Sect. 5 preset)")
     r.add_argument("config", nargs="?", help="scenario YAML (default: configs/paper_two_link.yaml)")
@@ -259,6 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("target", nargs="?", help="scenario YAML (default: the paper preset), or a robot "
                    "(example-robot-data name or URDF path) to inspect the scenario `hpf-pin init` would write")
     i.add_argument("--json", action="store_true", help="write one JSON object to stdout instead of the table")
+    i.add_argument("--ee", metavar="FRAME", help="with a robot: the tool frame, as for `hpf-pin init`")
+    i.add_argument("--target-force", type=float, metavar="N", help="with a robot: F_d [N], as for `hpf-pin init`")
     i.set_defaults(func=_cmd_inspect)
 
     n = sub.add_parser("init", help="write a commented scenario config for a fixed-base serial arm (gains `auto`)")

@@ -27,6 +27,8 @@ ROBOTS = {
     "kinova": "kinova_description/robots/kinova.urdf",
     "double_pendulum": "double_pendulum_description/urdf/double_pendulum.urdf",
     "so100": "so_arm_description/urdf/so100.urdf",
+    "so101": "so_arm_description/urdf/so101.urdf",
+    "xarm7": "xarm_description/urdf/xarm7.urdf",
 }
 
 _MARK = "share/example-robot-data/robots/"
@@ -65,7 +67,9 @@ def find_robot(name: str) -> Path:
     matches = sorted(base.rglob(f"{name}.urdf"))
     if matches:
         return matches[0]
-    raise ConfigError(f"robot.name: {name!r} is not an example-robot-data robot; names: {available()}")
+    others = len(available()) - len(ROBOTS)
+    raise ConfigError(f"robot.name: {name!r} is not an example-robot-data robot; arms: {sorted(ROBOTS)}, or the "
+                      f"file stem of any of the {others} other bundled URDFs (hpf_pin.descriptions.available())")
 
 
 def package_dirs_for(urdf: Path) -> list[str]:

@@ -14,6 +14,7 @@ __all__ = [
     "DimensionError",
     "DivergenceError",
     "ViewerError",
+    "HpfPinWarning",
 ]
 
 
@@ -53,3 +54,7 @@ class DivergenceError(HpfPinError, RuntimeError):
 
 class ViewerError(HpfPinError, RuntimeError):
     """The meshcat viewer could not start, connect, or load what it should show."""
+
+
+class HpfPinWarning(RuntimeWarning):
+    """A run's warning (torque limit hit, near a singularity); the CLI prints each once itself."""

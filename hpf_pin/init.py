@@ -472,7 +472,7 @@ def lock_idle(full: pin.Model, arm: "_Arm", found: "_Search", chain: list[int], 
     """
     col = np.linalg.norm(found.pose.J, axis=0)
     idle = [k for k in range(arm.n) if col[k] < IDLE_SHARE * col.max()]
-    if not idle or len(idle) == arm.n:
+    if not idle or arm.n - len(idle) < 2:  # keep at least two actuated joints
         return arm, found, chain, lock_ids, []
     idle_ids = [chain[k] for k in idle]
     for k, jid in zip(idle, idle_ids):
@@ -764,6 +764,9 @@ def _choose(robot: str, ee: Optional[str], target_force: Optional[float]) -> dic
     full, xml = _load(urdf, field_name)
     tool, ee_reason = choose_tool_frame(full, ee)
     chain, locked, lock_ids = split_chain(full, tool, field_name)
+    if len(chain) < 2:
+        raise ConfigError(f"--ee: the chain from the base to {tool!r} has {len(chain)} joint; hpf-pin needs at least "
+                          "two actuated joints: name a frame further down the arm with --ee")
     arm = _Arm(reduced_model(full, lock_ids, locked, field_name), tool)
     found = search_q0(arm, field_name=field_name)
     arm, found, chain, lock_ids, idle = lock_idle(full, arm, found, chain, locked, lock_ids, tool, field_name)

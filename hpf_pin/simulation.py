@@ -20,7 +20,7 @@ import numpy as np
 
 from .controllers import Controller, Reference
 from .environment import ContactEnvironment
-from .errors import DivergenceError
+from .errors import DivergenceError, HpfPinWarning
 from .kernels.loop import contact_split
 from .observers import Observer
 from .plant import Plant
@@ -235,7 +235,7 @@ class Simulation:
         wall = time.perf_counter() - start
         tm = timer.result(k, wall) if timer is not None else {}
         for msg in rec.warnings:
-            warnings.warn(msg, RuntimeWarning, stacklevel=2)
+            warnings.warn(msg, HpfPinWarning, stacklevel=2)
         return SimulationResult(self.name, rec.arrays(k), self.env.K_minus, self.settle_time, self.dt, k, wall,
                                 diverged, tm, interrupted, self.settle_from, self.effort_limit.copy(),
                                 list(rec.warnings))
