@@ -345,5 +345,9 @@ class Plant:
         self._measured = self.contact(self.q, self.v)
         return self.q.copy(), self._measured[2]
 
+    def forget_measurement(self) -> None:
+        """Drop the contact cached by ``measure`` (after q or v was set by hand)."""
+        self._measured = None
+
     def true_velocity(self) -> np.ndarray:
         return self.v.copy()

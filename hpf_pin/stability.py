@@ -112,7 +112,7 @@ class _Loop:
         s = self.sim
         s.reset()
         s.plant.disturbance = None
-        s.plant._coulomb_on = False
+        s.plant.coulomb = np.zeros(s.plant.robot.n)  # a bounded input, left out
         if not contact:
             s.plant.env = _NoContact(s.env.m)
         F_end = s.refs.force.value(s.duration) if contact else np.zeros(s.env.s)
@@ -145,7 +145,7 @@ class _Loop:
     def set(self, state: list[np.ndarray]) -> None:
         for (o, a, _), x in zip(self.fields, state):
             setattr(o, a, np.array(x, dtype=float, copy=True))
-        self.sim.plant._measured = None
+        self.sim.plant.forget_measurement()
         self.sim.observer.clear_pending()
 
     def plus(self, state, dz: np.ndarray) -> list[np.ndarray]:
