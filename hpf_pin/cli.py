@@ -7,23 +7,41 @@
     hpf-pin serve
     hpf-pin init ROBOT [--ee FRAME] [--target-force N] [--out FILE] [--overwrite]
 
-Errors become one line on stderr and a non-zero exit (2 for bad input, 1 for a run
-that diverged); whatever was computed before is written first.
+Errors become one line on stderr and a non-zero exit: 2 for bad input (config, URDF,
+arguments, paths, run folders), 1 for a run that diverged or an internal error, 130
+for Ctrl-C and 143 for SIGTERM (handled like Ctrl-C); whatever was computed before is
+written first. Every warning is one line, printed once, as ``hpf-pin: warning: ...``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Iterator, Optional, Sequence
 
 from .errors import ConfigError, HpfPinError, HpfPinWarning
 
-__all__ = ["main"]
+__all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED"]
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2  # success; diverged or internal error; bad input
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # Ctrl-C (SIGINT); SIGTERM (128 + the signal's number)
+_SIGNALS = {"terminated": False}  # set by the SIGTERM handler of main()
+
+
+def _say(kind: str, message: str) -> None:
+    """One line on stderr: ``hpf-pin: <kind>: <message>``."""
+    print(f"hpf-pin: {kind}: " + " ".join(str(message).split()), file=sys.stderr, flush=True)
+
+
+def _interrupted_status() -> int:
+    return EXIT_TERMINATED if _SIGNALS["terminated"] else EXIT_INTERRUPTED
 
 
 def _fmt(x) -> str:
@@ -47,6 +65,26 @@ def _print_metrics(metrics: dict, stream=None) -> None:
     print(f"steps {metrics['steps']}, wall time {metrics['wall_time_s']:.2f} s{extra}", file=stream)
 
 
+def _run_out(args, name: str) -> Path:
+    """The run folder, checked writable before anything runs."""
+    from .guards import writable_dir
+
+    if args.out:
+        return writable_dir(args.out, "--out")
+    return writable_dir(Path("runs") / name, "--out (default runs/<name>)")
+
+
+def _check_run(sims, duration_given: bool, field: str = "simulation.duration") -> list[str]:
+    """Before running: each metrics window inside its run, and the runs' sizes within bounds and
+    memory (their logs held together). Returns the warnings to print when the run starts."""
+    from .guards import check_run_size, check_window
+
+    late = {check_window(sim.config.simulation, duration_given) for sim in sims} - {None}
+    sizes = [(int(round(sim.duration / sim.dt)), sim.plant.robot.n, sim.env.m, sim.env.s) for sim in sims]
+    check_run_size(sizes, field)
+    return sorted(late)
+
+
 def _cmd_run(args) -> int:
     from .config import load_config, preset_path
     from .runfolder import write_run
@@ -56,7 +94,8 @@ def _cmd_run(args) -> int:
     overrides = {"simulation.duration": args.duration} if args.duration is not None else None
     cfg = load_config(path, overrides)
     sim = build_scenario(cfg)
-    out = Path(args.out) if args.out else Path("runs") / cfg.name
+    late = _check_run([sim], args.duration is not None)
+    out = _run_out(args, cfg.name)
     viewer = view = None
     if args.viz:
         from .viz import DEFAULT_FPS, live_view, open_viewer
@@ -72,10 +111,12 @@ def _cmd_run(args) -> int:
         if viewer is not None and args.viz_wait:
             print("hpf-pin: waiting for a browser to open the viewer (Ctrl-C to give up)", file=sys.stderr, flush=True)
             viewer.wait_for_browser()
+        for msg in late:
+            _say("warning", msg)
         if not args.no_check:
             _stability_warning(sim)
         print(f"hpf-pin: running {cfg.name} ({path}), {cfg.simulation.duration:g} s at dt = {cfg.simulation.dt:g} s",
-              file=sys.stderr)
+              file=sys.stderr, flush=True)
         with warnings.catch_warnings():  # each run warning is printed once below, in our words
             warnings.simplefilter("ignore", HpfPinWarning)
             result = sim.run(progress=not args.no_progress, on_step=view)
@@ -87,7 +128,9 @@ def _cmd_run(args) -> int:
             viewer.close()
     _print_metrics(metrics)
     for msg in metrics.get("warnings", []):
-        print(f"hpf-pin: warning: {msg}", file=sys.stderr)
+        _say("warning", msg)
+    if not late:
+        _window_warning(metrics, result)
     wrote_figure = not args.no_figure and result.steps > 1
     files = ["metrics.json", "log.npz", "config.yaml"] + (["figure.png"] if wrote_figure else [])
     print("wrote " + ", ".join(f"{out}/{f}" for f in files))
@@ -95,12 +138,23 @@ def _cmd_run(args) -> int:
         print(f"hpf-pin: viewer drew {view.frames} frames in {view.draw_time:.2f} s; replay with: hpf-pin view {out}",
               file=sys.stderr)
     if result.diverged:
-        print(f"hpf-pin: error: the run diverged: {result.diverged}; the log up to then is in {out}", file=sys.stderr)
-        return 1
+        _say("error", f"the run diverged: {result.diverged}; the log up to then is in {out}")
+        return EXIT_FAILED
     if result.interrupted:
         print(f"hpf-pin: interrupted at step {result.steps}; the log up to then is in {out}", file=sys.stderr)
-        return 130
-    return 0
+        return _interrupted_status()
+    return EXIT_OK
+
+
+def _window_warning(metrics: dict, result) -> None:
+    """A complete run whose metrics window held no period (contact came too late, or never)."""
+    if result.diverged or result.interrupted or not result.steps or metrics.get("rms_force_error") is not None:
+        return
+    contact = metrics.get("contact_time")
+    when = "the tool never touched the surface" if contact is None else f"contact came at t = {contact:.3f} s"
+    _say("warning", f"no period lies in the metrics window (settle_time = {metrics['settle_time']:g} s after "
+                    f"{'contact' if result.settle_from == 'contact' else 'the start'}; {when}): the windowed "
+                    "metrics are null (the _full ones cover the run)")
 
 
 def _finite(x):
@@ -132,6 +186,7 @@ def _cmd_inspect(args) -> int:
             raise ConfigError("--ee, --target-force: only for a robot (an example-robot-data name or a URDF), "
                               f"not for the config {target or 'preset'}")
         sim = build_scenario(load_config(Path(target) if target else preset_path("paper")))
+        _check_run([sim], duration_given=False)
     report = inspect_scenario(sim, str(sim.config.urdf_path()), stream=None if args.json else sys.stdout)
     if args.json:
         print(json.dumps(_finite(report)))
@@ -152,31 +207,35 @@ def _stability_warning(sim) -> None:
 
 
 def _cmd_view(args) -> int:
+    from .guards import writable_file
+    from .runfolder import write_text
     from .viz import DEFAULT_FPS, open_viewer, replay
 
+    html = writable_file(args.html, "--html") if args.html else None
     viewer = open_viewer(args.zmq_url)
     try:
         replay(viewer, args.dir, fps=args.fps or DEFAULT_FPS)
-        if args.html:
-            html = Path(args.html)
-            html.parent.mkdir(parents=True, exist_ok=True)
-            html.write_text(viewer.static_html())
+        if html is not None:
+            try:
+                write_text(html, viewer.static_html())
+            except OSError as exc:
+                raise ConfigError(f"--html: {str(html)!r}: cannot write there ({exc.strerror or exc})") from None
             print(f"wrote {html}")
         if viewer.server is None:
             print(f"hpf-pin: replay loaded into the viewer at {viewer.url}", file=sys.stderr)
-        elif not args.html:
+        elif html is None:
             print(f"hpf-pin: replaying {args.dir} at {viewer.url} (play and scrub under Open Controls > "
                   "Animations); Ctrl-C to stop", file=sys.stderr, flush=True)
             try:
                 while viewer.server.process.poll() is None:
                     time.sleep(0.5)
             except KeyboardInterrupt:
-                return 0
-            print("hpf-pin: error: the meshcat server stopped", file=sys.stderr)
-            return 1
+                return EXIT_OK
+            _say("error", "the meshcat server stopped")
+            return EXIT_FAILED
     finally:
         viewer.close()
-    return 0
+    return EXIT_OK
 
 
 def _cmd_serve(args) -> int:
@@ -199,11 +258,12 @@ def _init_scenario(robot: str, ee=None, target_force=None):
 
 
 def _cmd_init(args) -> int:
+    from .guards import writable_file
     from .init import write_config
     from .stability import check_stability
 
     result, sim = _init_scenario(args.robot, ee=args.ee, target_force=args.target_force)
-    out = Path(args.out) if args.out else Path(f"{result.name}.yaml")
+    out = writable_file(Path(args.out) if args.out else Path(f"{result.name}.yaml"), "--out")
     write_config(result, out, overwrite=args.overwrite)
     locked = ", ".join(f"{k} = {v:g}" for k, v in result.locked.items()) or "none"
     print(f"wrote {out}: {result.data['description']}")
@@ -216,33 +276,64 @@ def _cmd_init(args) -> int:
 
 
 def _positive(text: str) -> float:
+    """A finite number > 0 (an argparse type)."""
     try:
         x = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        raise argparse.ArgumentTypeError(f"{text!r}: not a number; expected a number > 0") from None
     if not (x > 0 and x < float("inf")):
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+        raise argparse.ArgumentTypeError(f"{text}: expected a finite number > 0")
     return x
+
+
+MAX_WORKERS = 256
+
+
+def _workers(text: str) -> int:
+    """A count of worker processes, 1 to MAX_WORKERS (an argparse type)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; expected 1 to {MAX_WORKERS}") from None
+    if not 1 <= n <= MAX_WORKERS:
+        raise argparse.ArgumentTypeError(f"{n}: expected a number of processes from 1 to {MAX_WORKERS}")
+    return n
 
 
 def _cmd_compare(args) -> int:
     from .compare import run_comparison
     from .config import load_comparison
+    from .guards import writable_dir
+    from .scenario import build_scenario
 
     overrides = {"simulation.duration": args.duration} if args.duration is not None else None
     cmp = load_comparison(args.config, overrides)
-    out = Path(args.out) if args.out else Path("runs") / cmp.name
+    sims = [build_scenario(cfg) for cfg in cmp.scenarios]  # every run's bad input, before any runs
+    late = _check_run(sims, args.duration is not None)
+    out = writable_dir(args.out, "--out") if args.out else writable_dir(Path("runs") / cmp.name,
+                                                                        "--out (default runs/<name>)")
+    for cfg in cmp.scenarios:
+        writable_dir(out / cfg.name, f"--out: run {cfg.name!r}")
     names = ", ".join(c.name for c in cmp.scenarios)
+    for msg in late:
+        _say("warning", msg)
     print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) with {args.workers} workers",
-          file=sys.stderr)
+          file=sys.stderr, flush=True)
     entries = run_comparison(cmp, out, workers=args.workers)
     print((out / "comparison.md").read_text())
+    for e in entries:
+        for msg in e.get("warnings") or []:
+            _say("warning", f"{e['name']}: {msg}")
     print(f"wrote {out}/comparison.json, {out}/comparison.md, {out}/figure.png and {out}/<run>/log.npz")
     diverged = [e["name"] for e in entries if e.get("diverged")]
+    interrupted = [e["name"] for e in entries if e.get("interrupted")]
     if diverged:
-        print(f"hpf-pin: error: runs diverged: {', '.join(diverged)}", file=sys.stderr)
-        return 1
-    return 0
+        _say("error", f"runs diverged: {', '.join(diverged)}")
+        return EXIT_FAILED
+    if interrupted:
+        print(f"hpf-pin: interrupted: {', '.join(interrupted)}; their logs up to then are in {out}", file=sys.stderr)
+        return _interrupted_status()
+    return EXIT_OK
 
 
 class _Parser(argparse.ArgumentParser):
@@ -259,7 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run one scenario (default: the paper's Sect. 5 preset)")
     r.add_argument("config", nargs="?", help="scenario YAML (default: configs/paper_two_link.yaml)")
     r.add_argument("--out", help="output folder (default: runs/<name>)")
-    r.add_argument("--duration", type=float, help="override simulation.duration [s]")
+    r.add_argument("--duration", type=_positive, help="override simulation.duration [s]")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-figure", action="store_true", help="skip figure.png")
     r.add_argument("--csv", action="store_true", help="also write log.csv (one row per control period)")
@@ -276,14 +367,15 @@ def build_parser() -> argparse.ArgumentParser:
                    "(example-robot-data name or URDF path) to inspect the scenario `hpf-pin init` would write")
     i.add_argument("--json", action="store_true", help="write one JSON object to stdout instead of the table")
     i.add_argument("--ee", metavar="FRAME", help="with a robot: the tool frame, as for `hpf-pin init`")
-    i.add_argument("--target-force", type=float, metavar="N", help="with a robot: F_d [N], as for `hpf-pin init`")
+    i.add_argument("--target-force", type=_positive, metavar="N",
+                   help="with a robot: F_d [N], as for `hpf-pin init`")
     i.set_defaults(func=_cmd_inspect)
 
     n = sub.add_parser("init", help="write a commented scenario config for a fixed-base serial arm (gains `auto`)")
     n.add_argument("robot", help="an example-robot-data name (ur5, panda, xarm7, ...) or a URDF path")
     n.add_argument("--ee", metavar="FRAME", help="the tool frame (default: a tool frame the URDF names, "
                                                  "else the end of the chain)")
-    n.add_argument("--target-force", type=float, metavar="N",
+    n.add_argument("--target-force", type=_positive, metavar="N",
                    help="force target [N] (default: 0.3 x what the arm can hold along the plane normal at q0)")
     n.add_argument("--out", metavar="FILE", help="config file to write (default: ./<name>.yaml)")
     n.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")
@@ -303,27 +395,85 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="run several methods on one scenario and compare them")
     c.add_argument("config", help="comparison YAML (a scenario plus runs:), e.g. configs/paper_case1.yaml")
     c.add_argument("--out", help="output folder (default: runs/<name>)")
-    c.add_argument("--duration", type=float, help="override simulation.duration [s] of every run")
-    c.add_argument("--workers", type=int, default=2, help="parallel processes (default: 2)")
+    c.add_argument("--duration", type=_positive, help="override simulation.duration [s] of every run")
+    c.add_argument("--workers", type=_workers, default=2, help=f"parallel processes, 1 to {MAX_WORKERS} (default: 2)")
     c.set_defaults(func=_cmd_compare)
     return p
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """In the main thread, SIGTERM raises KeyboardInterrupt (as Ctrl-C does); the old handler is put back after."""
+    _SIGNALS["terminated"] = False
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_term(signum, frame):
+        _SIGNALS["terminated"] = True
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, on_term)
+    except (ValueError, OSError):  # no signals here (an embedded interpreter)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def _warnings_once() -> Iterator[None]:
+    """Every warning raised meanwhile is printed once, as one ``hpf-pin: warning:`` line."""
+    seen: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = str(message)
+        if text not in seen:
+            seen.add(text)
+            _say("warning", text)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
+
+
+def _parse(argv: Optional[Sequence[str]]):
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "run" and not args.viz:
         for flag, value in (("--zmq-url", args.zmq_url), ("--viz-rate", args.viz_rate), ("--viz-wait", args.viz_wait)):
             if value:
                 parser.error(f"{flag} needs --viz")
-    try:
-        return args.func(args)
-    except HpfPinError as exc:
-        print(f"hpf-pin: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("hpf-pin: interrupted", file=sys.stderr)
-        return 130
+    return args
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """The ``hpf-pin`` command; returns the exit status (never raises, whatever the input)."""
+    with _terminate_as_interrupt(), _warnings_once():
+        try:
+            args = _parse(argv)
+            return args.func(args)
+        except SystemExit as exc:  # argparse: --help (0) or a usage error (2, its line already printed)
+            return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_BAD_INPUT)
+        except HpfPinError as exc:
+            _say("error", exc)
+            return EXIT_BAD_INPUT
+        except KeyboardInterrupt:
+            print("hpf-pin: interrupted" + (" (SIGTERM)" if _SIGNALS["terminated"] else ""), file=sys.stderr)
+            return _interrupted_status()
+        except MemoryError:
+            _say("error", "out of memory; shorten the run or lengthen simulation.dt")
+            return EXIT_FAILED
+        except OSError as exc:  # a file that went away or filled the disk while written
+            where = f"{exc.filename}: " if exc.filename else ""
+            _say("error", f"{where}{exc.strerror or exc}")
+            return EXIT_BAD_INPUT
+        except Exception as exc:  # a bug of hpf_pin, not of the input: say so, in one line
+            _say("error", f"internal error ({type(exc).__name__}: {exc}); please report it")
+            return EXIT_FAILED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -83,12 +83,18 @@ def run_measures(arrays: dict, K_minus: np.ndarray, settle_time: float, duration
 
 # ------------------------------------------------------------------ running
 def _run_one(cfg, out_dir: str) -> dict:
-    """Worker: build, run and save one scenario; return its log and metrics."""
+    """Worker: build, run and save one scenario; return its log and metrics (whose ``warnings``
+    the caller reports: they are not raised as Python warnings here)."""
+    import warnings
+
+    from .errors import HpfPinWarning
     from .runfolder import write_run
     from .scenario import build_scenario
 
     sim = build_scenario(cfg)
-    result = sim.run()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HpfPinWarning)
+        result = sim.run()
     metrics = write_run(Path(out_dir) / cfg.name, result, cfg, figure=False)
     return {"name": cfg.name, "arrays": result.arrays, "K_minus": result.K_minus, "metrics": metrics}
 

@@ -17,13 +17,14 @@ from pathlib import Path
 from typing import Annotated, Literal, Optional, Union, get_args
 
 import numpy as np
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BeforeValidator, Field, ValidationError, model_validator
 
 from . import trajectories as T
+from .configio import format_errors, read_yaml_file
 from .errors import ConfigError
+from .guards import MAX_STEPS, MAX_SUBSTEPS
 from .methods import ControllerConfig, ObserverConfig
-from .schema import Gain, Num, Strict, Vec
+from .schema import Count, Flag, Gain, Matrix, Num, Strict, Vec, Vec3
 
 __all__ = [
     "ScenarioConfig",
@@ -42,52 +43,36 @@ __all__ = [
 ]
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+_RUN_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")  # a folder name that stays inside its parent
 
 
 # ------------------------------------------------------------ the nominal model
-def _vec3(v):
-    if v is None:
-        return v
-    a = np.asarray(v, dtype=float)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"must be 3 finite numbers, got {v!r}")
-    return tuple(float(x) for x in a)
-
-
-class LinkEdit(BaseModel):
+class LinkEdit(Strict):
     """Changes to one link's inertial block. Absolute values win over scales and shifts."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    mass: Optional[float] = Field(None, gt=0)  # [kg]
-    mass_scale: Optional[float] = Field(None, gt=0)  # [-]
-    com: Optional[tuple[float, float, float]] = None  # [m], in the link frame
-    com_shift: Optional[tuple[float, float, float]] = None  # [m], added to the COM
-    inertia_scale: Optional[float] = Field(None, ge=0)  # [-], scales the rotational inertia
-
-    _v3 = field_validator("com", "com_shift", mode="before")(classmethod(lambda cls, v: _vec3(v)))
+    mass: Optional[Num] = Field(None, gt=0)  # [kg]
+    mass_scale: Optional[Num] = Field(None, gt=0)  # [-]
+    com: Optional[Vec3] = None  # [m], in the link frame
+    com_shift: Optional[Vec3] = None  # [m], added to the COM
+    inertia_scale: Optional[Num] = Field(None, ge=0)  # [-], scales the rotational inertia
 
 
-class JointEdit(BaseModel):
+class JointEdit(Strict):
     """Changes to one joint's origin (a kinematic perturbation)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    xyz: Optional[tuple[float, float, float]] = None  # [m], in the parent link frame
-    xyz_shift: Optional[tuple[float, float, float]] = None  # [m]
-
-    _v3 = field_validator("xyz", "xyz_shift", mode="before")(classmethod(lambda cls, v: _vec3(v)))
+    xyz: Optional[Vec3] = None  # [m], in the parent link frame
+    xyz_shift: Optional[Vec3] = None  # [m]
 
 
-class Perturbation(BaseModel):
+class Perturbation(Strict):
     """Per-link and per-joint edits; ``all_links`` applies first, then ``links``."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
     all_links: Optional[LinkEdit] = None
     links: dict[str, LinkEdit] = Field(default_factory=dict)
     joints: dict[str, JointEdit] = Field(default_factory=dict)
 
     def is_identity(self) -> bool:
         return self.all_links is None and not self.links and not self.joints
-
 
 
 # ------------------------------------------------------------ trajectories
@@ -198,7 +183,7 @@ class RobotConfig(Strict):
     ee_frame: str  # the tool frame
     joints: Optional[list[str]] = None  # actuated joints; default: every non-fixed joint
     locked: dict[str, Num] = Field(default_factory=dict)  # values of the other joints [rad or m; angle if continuous]
-    gravity: tuple[Num, Num, Num] = (0.0, 0.0, -9.81)  # [m/s^2]
+    gravity: Vec3 = (0.0, 0.0, -9.81)  # [m/s^2]
     task: Literal["position", "pose"] = "position"
     task_axes: list[Literal["x", "y", "z"]] = ["x", "y", "z"]  # position task rows
     q0: Vec  # [rad or m] one per joint (a continuous joint's angle)
@@ -215,10 +200,10 @@ class StiffnessEnvironment(Strict):
     """F_e = K_e (X - X_e) with a general (possibly singular) K_e [N/m]."""
 
     type: Literal["stiffness"] = "stiffness"
-    K_e: list[Vec]  # (m, m) [N/m]
+    K_e: Matrix  # (m, m) [N/m]
     X_e: Vec  # (m,) [m]
-    force_directions: Optional[list[Vec]] = None  # sign reference of each force coordinate
-    unilateral: bool = True
+    force_directions: Optional[Matrix] = None  # sign reference of each force coordinate
+    unilateral: Flag = True
 
 
 class PlaneEnvironment(Strict):
@@ -229,7 +214,7 @@ class PlaneEnvironment(Strict):
     normal: Vec  # (m,)
     stiffness: Num = Field(gt=0)  # [N/m]
     damping: Num = Field(0.0, ge=0)  # [N s/m] along the normal
-    unilateral: bool = True
+    unilateral: Flag = True
 
 
 EnvironmentConfig = Annotated[Union[StiffnessEnvironment, PlaneEnvironment], Field(discriminator="type")]
@@ -239,7 +224,7 @@ class PlantConfig(Strict):
     viscous: Gain = 0.0  # viscous friction [N m s/rad] per joint
     coulomb: Gain = 0.0  # Coulomb friction [N m] per joint
     disturbance: Optional[list[TrajectorySpec]] = None  # tau_d(t) [N m], one per joint
-    substeps: int = Field(2, ge=1)  # integration steps per control period
+    substeps: Count = Field(2, ge=1, le=MAX_SUBSTEPS)  # integration steps per control period
     integrator: Literal["rk4", "semi_implicit"] = "rk4"
 
     @model_validator(mode="before")
@@ -270,14 +255,33 @@ class SimulationConfig(Strict):
     controller_kinematics: Literal["actual", "nominal"] = "actual"  # ERRATA 12
     max_velocity: Num = Field(1e3, gt=0)  # divergence threshold [rad/s]
     settle_from: Literal["start", "contact"] = "start"  # the metrics window opens settle_time after this
-    clip_torque: bool = False  # clip tau to the URDF effort limits (always reported)
+    clip_torque: Flag = False  # clip tau to the URDF effort limits (always reported)
     singularity_threshold: Num = Field(1e-3, ge=0)  # warn once when sqrt(det(J J^T)) falls below
+
+    @model_validator(mode="after")
+    def _periods(self):
+        if not self.dt < self.duration:
+            raise ValueError(f"dt: {self.dt:g}: the control period must be smaller than the duration "
+                             f"({self.duration:g} s)")
+        steps = self.duration / self.dt
+        if steps > MAX_STEPS:
+            raise ValueError(f"duration: {self.duration:g}: at dt = {self.dt:g} s that is {steps:.3g} control periods; "
+                             f"at most {MAX_STEPS:.0e} per run (a shorter duration, or a larger dt)")
+        return self
+
+
+def _folder_name(name: str) -> str:
+    """A run name: a folder name that stays inside the output root."""
+    if not isinstance(name, str) or not _RUN_NAME.match(name) or len(name) > 100:
+        raise ValueError("a run name must be 1 to 100 letters, digits and _ . + -, starting with a letter or "
+                         "digit (it names the run's output folder)")
+    return name
 
 
 class ScenarioConfig(Strict):
     """One closed-loop scenario: robot, nominal model, environment, plant, task, methods."""
 
-    name: str = "scenario"
+    name: Annotated[str, BeforeValidator(_folder_name)] = "scenario"
     description: str = ""
     robot: RobotConfig
     nominal: Perturbation = Perturbation()
@@ -296,32 +300,10 @@ class ScenarioConfig(Strict):
 
             return find_robot(self.robot.name)
         p = Path(self.robot.urdf)
-        return (p if p.is_absolute() else Path(self.base_dir) / p).resolve()
-
-
-def _format_errors(err: ValidationError, source: str) -> str:
-    parts = []
-    for e in err.errors():
-        loc = ".".join(str(x) for x in e["loc"] if not (isinstance(x, str) and x in _UNION_TAGS))
-        msg = e["msg"]
-        got = e.get("input")
-        if e["type"] == "extra_forbidden":
-            msg = "unknown key"
-        elif not isinstance(got, (dict, list)) or len(repr(got)) < 60:
-            msg = f"{msg} (got {got!r})"
-        parts.append(f"{loc or '<top>'}: {msg}")
-    return f"{source}: " + "; ".join(parts)
-
-
-def _tags(annotated) -> set[str]:
-    """The ``type`` values of a discriminated union (pydantic names its errors by them)."""
-    from typing import get_args
-
-    union = get_args(annotated)[0]
-    return {m.model_fields["type"].default for m in get_args(union)}
-
-
-_UNION_TAGS = _tags(TrajectorySpec) | _tags(EnvironmentConfig) | _tags(ObserverConfig) | _tags(ControllerConfig)
+        try:
+            return (p if p.is_absolute() else Path(self.base_dir) / p).resolve()
+        except (OSError, ValueError) as exc:  # a NUL byte, a loop of links
+            raise ConfigError(f"robot.urdf: {self.robot.urdf!r}: not a usable path ({exc})") from None
 
 
 def parse_config(data: dict, base_dir: str | Path = ".", source: str = "config") -> ScenarioConfig:
@@ -331,23 +313,19 @@ def parse_config(data: dict, base_dir: str | Path = ".", source: str = "config")
     if "runs" in data:
         raise ConfigError(f"{source}: this is a comparison config (it has 'runs:'); "
                           "run it with `hpf-pin compare`")
-    data = {**data, "base_dir": str(base_dir)}
+    data = {k: v for k, v in data.items() if k != "base_dir"}  # a dump's; the argument says where paths resolve
     try:
-        return ScenarioConfig.model_validate(data)
+        cfg = ScenarioConfig.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(_format_errors(err, source)) from None
+        raise ConfigError(format_errors(err, source, ScenarioConfig)) from None
+    except RecursionError:
+        raise ConfigError(f"{source}: nested too deeply to validate") from None
+    return cfg.model_copy(update={"base_dir": str(base_dir)})
 
 
 def _load_yaml(path: Path) -> object:
     """The YAML document of one file, as read (ConfigError when it cannot be)."""
-    if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r} does not exist")
-    try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a text (UTF-8) file") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {str(exc).splitlines()[0]}") from None
+    return read_yaml_file(path)
 
 
 def _deep_merge(base: dict, own: dict) -> dict:
@@ -383,11 +361,15 @@ def _extended(path: Path, data: object, chain: tuple[Path, ...]) -> object:
     ref = data["extends"]
     if not isinstance(ref, str) or not ref.strip():
         raise ConfigError(f"{path}: extends: must be the path of a YAML file (relative to this one), got {ref!r}")
-    base_path = (path.parent / ref).resolve()
+    try:
+        base_path = (path.parent / ref).resolve()
+        found = base_path.is_file()
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{path}: extends: {ref!r}: not a usable path ({exc})") from None
     if base_path in chain:
         loop = " -> ".join(str(p) for p in chain[chain.index(base_path):] + (base_path,))
         raise ConfigError(f"{path}: extends: {ref!r} makes a cycle: {loop}")
-    if not base_path.is_file():
+    if not found:
         raise ConfigError(f"{path}: extends: {ref!r}: file {str(base_path)!r} does not exist")
     base = _load_yaml(base_path)
     if not isinstance(base, dict):
@@ -403,6 +385,8 @@ def _read_yaml(path: str | Path, overrides: Optional[dict]) -> tuple[Path, objec
     (``{"section.field": value}``) applied last."""
     path = Path(path)
     data = _extended(path, _load_yaml(path), (path.resolve(),))
+    if isinstance(data, dict) and "base_dir" in data:
+        raise ConfigError(f"{path}: base_dir: unknown key (relative paths resolve against the config file's folder)")
     if overrides and isinstance(data, dict):
         for key, value in overrides.items():
             section, _, field = key.partition(".")
@@ -421,23 +405,15 @@ def load_config(path: str | Path, overrides: Optional[dict] = None) -> ScenarioC
 
 
 # ------------------------------------------------------------ comparisons
-_RUN_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 
 
 class RunSpec(Strict):
     """One run of a comparison: a name (also its output folder) and what it overrides."""
 
-    name: str
+    name: Annotated[str, BeforeValidator(_folder_name)]
     description: str = ""
     observer: Optional[ObserverConfig] = None  # default: the shared scenario's
     controller: Optional[ControllerConfig] = None  # default: the shared scenario's
-
-    @model_validator(mode="after")
-    def _name(self):
-        if not _RUN_NAME.match(self.name):
-            raise ValueError(f"run name {self.name!r} must be letters, digits and _ . + - "
-                             "(it names the run's output folder)")
-        return self
 
 
 class ComparisonConfig(Strict):
@@ -477,7 +453,7 @@ def parse_comparison(data: dict, base_dir: str | Path = ".", source: str = "conf
     try:
         cmp = ComparisonConfig.model_validate(head)
     except ValidationError as err:
-        raise ConfigError(_format_errors(err, source)) from None
+        raise ConfigError(format_errors(err, source, ComparisonConfig)) from None
     scenarios = []
     for i, run in enumerate(cmp.runs):
         merged = dict(shared)

@@ -989,6 +989,7 @@ def write_config(result: InitResult, path: str | Path, overwrite: bool = False) 
         rel = os.path.relpath(urdf, path.resolve().parent)
         if Path(rel).parts[:3].count("..") < 3:
             text = text.replace(f"  urdf: {flow(urdf)}", f"  urdf: {flow(Path(rel).as_posix())}", 1)
+    from .runfolder import write_text
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text, encoding="utf-8")
-    return path
+    return write_text(path, text)  # atomically

@@ -18,9 +18,10 @@ from pydantic import BaseModel, Field
 
 from . import controllers as C
 from . import observers as O
+from .guards import MAX_RBF_NODES
 from .rbf import rbf_for
 from .robust import Robust
-from .schema import AutoGain, Gain, MatrixGain, Num, Strict, Vec
+from .schema import AutoGain, Count, Flag, Gain, MatrixGain, Num, Pair, Strict, Vec, positive_or, ranges
 
 __all__ = ["OBSERVERS", "CONTROLLERS", "ObserverConfig", "ControllerConfig", "build_observer", "build_controller",
            "RBFConfig", "RobustConfig", "register"]
@@ -74,7 +75,8 @@ class RobustConfig(Strict):
     """``sign``: sgn(x) (the paper); ``sat``: sat(x/phi) with boundary layer phi (ERRATA 16)."""
 
     type: Literal["sign", "sat"] = "sign"
-    phi: Union[Literal["auto"], Annotated[Num, Field(gt=0)]] = 1e-2  # boundary layer, in the switched signal's unit
+    phi: Annotated[Union[Literal["auto"], float], positive_or(("auto",))] = 1e-2  # boundary layer, in the switched
+    # signal's unit
 
 
 class RBFConfig(Strict):
@@ -87,13 +89,15 @@ class RBFConfig(Strict):
     """
 
     layout: Literal["diagonal", "ranges", "random", "grid"] = "diagonal"
-    nodes: int = Field(20, ge=1)
+    nodes: Count = Field(20, ge=1, le=MAX_RBF_NODES)
     width: Num = Field(0.5, gt=0)
-    range: tuple[Num, Num] = (-5.0, 5.0)
-    q_ranges: Union[Literal["limits", "auto"], list[tuple[Num, Num]]] = "limits"
-    v_range: Union[Literal["auto"], tuple[Num, Num], list[tuple[Num, Num]]] = (-2.0, 2.0)
-    per_input: int = Field(3, ge=2)
-    seed: int = 0
+    range: Pair = (-5.0, 5.0)
+    q_ranges: Annotated[Union[Literal["limits", "auto"], list[tuple[float, float]]],
+                        ranges(("limits", "auto"), single=False)] = "limits"
+    v_range: Annotated[Union[Literal["auto"], tuple[float, float], list[tuple[float, float]]],
+                       ranges(("auto",), single=True)] = (-2.0, 2.0)
+    per_input: Count = Field(3, ge=2, le=100)
+    seed: Count = Field(0, ge=0, le=2**63 - 1)
 
 
 class GainRamp(Strict):
@@ -138,7 +142,7 @@ class HGOConfig(_Method):
     alpha1: Gain = 9.0  # [-]
     alpha2: Gain = 6.0  # [-]
     eps: Num = Field(0.01, gt=0)  # [s] final eps
-    model_term: bool = False  # add M0^-1 (tau - tau_e - C0 v^ - G0)
+    model_term: Flag = False  # add M0^-1 (tau - tau_e - C0 v^ - G0)
     anti_peaking: Optional[Union[GainRamp, EstimateSaturation]] = Field(None, discriminator="type")
     q_hat0: Vec | None = None  # [rad] one per DOF (a continuous joint's angle); default: the measured q(0)
     v_hat0: Vec | None = None  # [rad/s]; default: zero
@@ -171,7 +175,7 @@ class HybridGains(_Method):
     K_fp: AutoGain = 100.0  # force error gain [1/s]
     K_d: MatrixGain = 200.0  # damping on s^ [N m s/rad]: scalar, per joint, or SPD (n x n) (K_v in the baselines)
     damping: Num = Field(0.0, ge=0)  # damped least squares for J+ [m]
-    jdot_feedforward: bool = False  # add -J+ dJ v^ to ddq_r
+    jdot_feedforward: Flag = False  # add -J+ dJ v^ to ddq_r
     K_np: AutoGain = 0.0  # null-space posture gain [1/s]; 0 is the paper's J- e^_x2 term
 
 
@@ -220,7 +224,7 @@ class NNAHPFCConfig(HybridGains):
 
     type: Literal["nnahpfc"] = "nnahpfc"
     K_f: Gain = 0.0  # force error gain in J^T (lambda_d + K_f lambda~) [-]
-    hidden: int = Field(10, ge=1)  # hidden sigmoid nodes L
+    hidden: Count = Field(10, ge=1, le=MAX_RBF_NODES)  # hidden sigmoid nodes L
     F_W: Num = Field(5.0, ge=0)  # output-layer rate
     G_V: Num = Field(5.0, ge=0)  # hidden-layer rate
     kappa: Num = Field(0.0, ge=0)  # e-modification [s/rad]
@@ -228,7 +232,7 @@ class NNAHPFCConfig(HybridGains):
     Z_B: Num = Field(10.0, ge=0)  # bound of the ideal weights ||Z||_F
     input_scale: Gain = 1.0  # c, per input of (q, v^, dq_r, ddq_r) or one for all
     v_init: Num = Field(0.1, ge=0)  # V^(0) uniform in +-v_init
-    seed: int = 0
+    seed: Count = Field(0, ge=0, le=2**63 - 1)
 
 
 @register("controller", C.RaibertCraig, C.RaibertCraigParams)

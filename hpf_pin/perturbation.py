@@ -13,6 +13,7 @@ import io
 import numpy as np
 
 from .errors import ConfigError, ModelError
+from .guards import captured_logs, captured_stderr
 
 __all__ = ["perturb_urdf"]
 
@@ -20,11 +21,13 @@ __all__ = ["perturb_urdf"]
 def _load(xml: str):
     import yourdfpy
 
-    try:
-        return yourdfpy.URDF.load(io.BytesIO(xml.encode()), build_scene_graph=False, load_meshes=False,
-                                  filename_handler=yourdfpy.filename_handler_null)
-    except Exception as exc:
-        raise ModelError(f"URDF does not parse: {exc}") from None
+    with captured_logs("yourdfpy"), captured_stderr():  # only our own words reach the terminal
+        try:
+            return yourdfpy.URDF.load(io.BytesIO(xml.encode()), build_scene_graph=False, load_meshes=False,
+                                      filename_handler=yourdfpy.filename_handler_null)
+        except Exception as exc:  # lxml and yourdfpy raise many kinds
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ModelError(f"nominal: the URDF does not parse for the nominal edits: {first}") from None
 
 
 def _edit_link(link, edit) -> None:
@@ -72,5 +75,6 @@ def perturb_urdf(xml: str, perturbation) -> str:
         if edit.xyz is not None:
             origin[:3, 3] = edit.xyz
         joint.origin = origin
-    out = urdf.write_xml_string()
+    with captured_logs("yourdfpy"), captured_stderr():
+        out = urdf.write_xml_string()
     return out.decode() if isinstance(out, bytes) else out

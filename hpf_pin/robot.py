@@ -24,7 +24,7 @@ from .kernels.model import manipulability as _manipulability
 from .kernels.model import symmetric_from_upper
 from .manifold import JointManifold, is_continuous
 
-__all__ = ["RobotModel", "ModelTerms", "TASK_AXES", "TASKS"]
+__all__ = ["RobotModel", "ModelTerms", "TASK_AXES", "TASKS", "check_inertias", "parse_urdf"]
 
 TASK_AXES = ("x", "y", "z")
 TASKS = ("position", "pose")
@@ -122,18 +122,17 @@ class RobotModel:
         joints: Optional[Sequence[str]] = None,
         locked: Optional[dict[str, float]] = None,
         task: str = "position",
+        source: str = "URDF",
     ) -> "RobotModel":
         """Build from URDF text; ``gravity`` is the world gravity vector [m/s^2].
 
         ``joints`` lists the actuated joints (default: every non-fixed joint); the others
         are locked at ``locked[name]`` [rad or m; a continuous joint's angle] (default:
-        the neutral position).
+        the neutral position). The inertias must be physical (:func:`check_inertias`);
+        ``source`` names the URDF in error messages.
         """
-        try:
-            model = pin.buildModelFromXML(xml)
-        except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ModelError(f"URDF does not parse: {first}") from None
+        model = parse_urdf(xml, source)
+        check_inertias(model, xml, source)
         model = _select_joints(model, joints, locked or {})
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
@@ -305,6 +304,77 @@ class RobotModel:
         for a in vectors:
             if np.shape(a) != (self.n,):
                 raise DimensionError(f"expected a vector of {self.n} joint values, got shape {np.shape(a)}")
+
+
+def parse_urdf(xml: str, source: str = "URDF") -> pin.Model:
+    """Pinocchio's model of URDF text; what urdfdom prints is caught, and any error it reports is a ModelError."""
+    from .guards import captured_stderr, parser_errors
+
+    failure = None
+    with captured_stderr() as printed:
+        try:
+            model = pin.buildModelFromXML(xml)
+        except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
+            failure = exc
+    said = parser_errors(printed)  # urdfdom drops what it cannot read (an inertial block) and goes on
+    if failure is not None or said:
+        text = str(failure).strip() if failure is not None else ""
+        why = "; ".join(said[:3]) or (text.splitlines()[0] if text else type(failure).__name__)
+        raise ModelError(f"{source} does not parse: {why}")
+    return model
+
+
+def _body_name(model: pin.Model, i: int) -> str:
+    """The URDF link that joint i moves (the fixed links below it are merged into its body)."""
+    for f in model.frames:
+        if f.type == pin.FrameType.BODY and f.parentJoint == i:
+            return f.name
+    return model.names[i]
+
+
+def _link_masses(xml: str) -> list[tuple[str, str]]:
+    """(link, mass text) of every inertial block of the URDF, as written."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:
+        return []
+    return [(link.get("name", "?"), mass.get("value", ""))
+            for link in root.iter("link") for mass in link.findall("inertial/mass")]
+
+
+def check_inertias(model: pin.Model, xml: str = "", source: str = "URDF") -> None:
+    """ModelError unless every body is physical, as Pinocchio builds it (fixed links merged).
+
+    Each mass is finite and >= 0 (as written in the URDF, too), and each rotational
+    inertia finite, positive semi-definite and meeting the triangle inequality of its
+    principal moments. Massless frames (a tool0) are fine.
+    """
+    for link, text in _link_masses(xml):
+        try:
+            m = float(text)
+        except ValueError:
+            continue  # urdfdom reports it
+        if not m >= 0 or not np.isfinite(m):
+            raise ModelError(f"{source}: link {link!r}: mass {text}: must be a finite number >= 0 [kg]")
+    for i in range(1, model.njoints):
+        body, link = model.inertias[i], _body_name(model, i)
+        m, c, Ic = float(body.mass), np.asarray(body.lever), np.asarray(body.inertia)
+        if not (np.isfinite(m) and m >= 0):
+            raise ModelError(f"{source}: link {link!r}: mass {m:g}: must be a finite number >= 0 [kg]")
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(Ic))):
+            raise ModelError(f"{source}: link {link!r}: centre of mass {c.tolist()} and inertia {Ic.tolist()}: "
+                             "must be finite")
+        lam = np.linalg.eigvalsh(0.5 * (Ic + Ic.T))  # principal moments, ascending [kg m^2]
+        tol = 1e-9 + 1e-6 * float(np.abs(lam).max())
+        if lam[0] < -tol:
+            raise ModelError(f"{source}: link {link!r}: rotational inertia with principal moments "
+                             f"{np.round(lam, 9).tolist()} kg m^2: must be positive semi-definite")
+        if lam[2] > lam[0] + lam[1] + tol:
+            raise ModelError(f"{source}: link {link!r}: principal moments {np.round(lam, 9).tolist()} kg m^2: "
+                             "each must be at most the sum of the other two (the triangle inequality of a "
+                             "physical body)")
 
 
 def lock_plan(model: pin.Model, joints: Optional[Sequence[str]], locked: dict[str, float]):

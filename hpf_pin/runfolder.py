@@ -182,6 +182,26 @@ def _read_info(run_dir: Path) -> tuple[int, dict]:
     return version, dict(found) if isinstance(found, dict) else {}
 
 
+def _read_log(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of a log.npz (ConfigError if it is truncated, corrupt or not numbers)."""
+    import zipfile
+    import zlib
+
+    try:
+        loaded = np.load(path, allow_pickle=False)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):
+            raise ValueError("not an .npz archive of arrays")
+        with loaded as npz:
+            arrays = {k: np.asarray(npz[k]) for k in npz.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        why = " ".join(str(exc).split())[:120] or type(exc).__name__
+        raise ConfigError(f"{path}: not a readable log ({why}); the file is truncated or corrupt") from None
+    for key, a in arrays.items():
+        if a.dtype.kind not in "fiub":
+            raise ConfigError(f"{path}: array {key!r} holds {a.dtype} values, not numbers; the log is corrupt")
+    return arrays
+
+
 def read_run(run_dir: str | Path, require: Sequence[str] = ("t",)) -> SavedRun:
     """Read the run folder ``run_dir`` (config.yaml and log.npz; metrics.json if there).
 
@@ -196,12 +216,14 @@ def read_run(run_dir: str | Path, require: Sequence[str] = ("t",)) -> SavedRun:
             raise ConfigError(f"{run_dir} is not a saved run: {p.name} is missing")
     version, found = _read_info(run_dir)
     cfg = load_config(cfg_path)
-    with np.load(log_path) as npz:
-        arrays = {k: npz[k] for k in npz.files}
+    arrays = _read_log(log_path)
     K_minus = arrays.pop("K_minus", None)
     for key in require:
         if key not in arrays:
             raise ConfigError(f"{log_path}: array {key!r} is missing")
+    rows = {len(a) for k, a in arrays.items() if a.ndim >= 1}
+    if len(rows) > 1 or any(a.ndim == 0 for a in arrays.values()):
+        raise ConfigError(f"{log_path}: the arrays have different numbers of rows {sorted(rows)}; the log is corrupt")
     metrics_path = run_dir / "metrics.json"
     metrics = _read_json(metrics_path) if metrics_path.is_file() else None
     return SavedRun(run_dir, cfg, arrays, K_minus, metrics, version, found)

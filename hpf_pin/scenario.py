@@ -50,15 +50,15 @@ class Models:
 def build_models(cfg: ScenarioConfig) -> Models:
     rc = cfg.robot
     path = cfg.urdf_path()
-    if not path.is_file():
-        raise ConfigError(f"robot.urdf: file {str(path)!r} does not exist")
-    xml = path.read_text()
+    xml = _read_urdf(path)
     kw = dict(ee_frame=rc.ee_frame, gravity=rc.gravity, task_axes=rc.task_axes, joints=rc.joints,
               locked=dict(rc.locked), task=rc.task)
-    actual = RobotModel.from_urdf_string(xml, name=path.stem, **kw)
-    nominal = RobotModel.from_urdf_string(perturb_urdf(xml, cfg.nominal), name=path.stem + "_nominal", **kw)
+    field = "robot.name" if rc.name is not None else "robot.urdf"
+    actual = RobotModel.from_urdf_string(xml, name=path.stem, source=f"{field}: {path.name}", **kw)
+    nominal = RobotModel.from_urdf_string(perturb_urdf(xml, cfg.nominal), name=path.stem + "_nominal",
+                                          source=f"nominal: {path.name} with the nominal edits", **kw)
     if cfg.simulation.controller_kinematics == "actual":
-        kin = RobotModel.from_urdf_string(xml, name=path.stem, **kw)  # own data
+        kin = RobotModel.from_urdf_string(xml, name=path.stem, source=f"{field}: {path.name}", **kw)  # own data
     else:
         kin = nominal
     if rc.task == "pose":  # the rotation vector is measured from the actual tool's orientation at q0
@@ -67,6 +67,30 @@ def build_models(cfg: ScenarioConfig) -> Models:
         for r in {id(x): x for x in (actual, nominal, kin)}.values():
             r.set_orientation_reference(R0)
     return Models(actual, nominal, kin)
+
+
+def _read_urdf(path) -> str:
+    """The URDF's text (ConfigError naming robot.urdf when it cannot be read)."""
+    try:
+        if not path.is_file():
+            raise ConfigError(f"robot.urdf: file {str(path)!r} does not exist")
+        return path.read_text(encoding="utf-8")
+    except (OSError, ValueError) as exc:  # unreadable, not UTF-8, a name too long
+        why = getattr(exc, "strerror", None) or exc
+        raise ConfigError(f"robot.urdf: {str(path)!r}: cannot be read as text ({why})") from None
+
+
+def check_mass_matrix(robot: RobotModel, q0, field: str) -> None:
+    """ConfigError unless M(q0) is finite and positive definite (every joint moves some mass or inertia)."""
+    M = robot.mass_matrix(q0)
+    lam = np.linalg.eigvalsh(M) if np.all(np.isfinite(M)) else np.array([np.nan])
+    if not lam[0] > 1e-12 * max(1.0, float(lam[-1])):
+        where = ""
+        if np.isfinite(lam[0]):
+            mode = np.linalg.eigh(M)[1][:, 0]
+            where = f", mostly along {robot.joint_names[int(np.argmax(np.abs(mode)))]}"
+        raise ConfigError(f"{field}: M(q0) has smallest eigenvalue {lam[0]:.3g} kg m^2{where}: it must be positive "
+                          "definite (each joint must move some mass or inertia); check the URDF's inertial blocks")
 
 
 def build_environment(cfg: ScenarioConfig, m: int) -> ContactEnvironment:
@@ -81,6 +105,10 @@ def build_environment(cfg: ScenarioConfig, m: int) -> ContactEnvironment:
     K_e = np.asarray(ec.K_e, dtype=float)
     if K_e.shape != (m, m):
         raise ConfigError(f"environment.K_e: expected a {m} x {m} matrix, got shape {list(K_e.shape)}")
+    if len(ec.X_e) != m:
+        raise ConfigError(f"environment.X_e: {list(ec.X_e)}: expected {m} values (one per task dimension)")
+    if ec.force_directions is not None and any(len(r) != m for r in ec.force_directions):
+        raise ConfigError(f"environment.force_directions: expected rows of {m} values (one per task dimension)")
     return ContactEnvironment(K_e, ec.X_e, ec.unilateral, ec.force_directions)
 
 
@@ -95,6 +123,8 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
                           f"m must be at most n")
     theta0 = as_vector(cfg.robot.q0, n, "robot.q0")  # one value per DOF [rad or m]
     q0 = robot.from_chart(theta0)  # the configuration (nq,)
+    check_mass_matrix(robot, q0, "robot.name" if cfg.robot.name is not None else "robot.urdf")
+    check_mass_matrix(models.nominal, q0, "nominal")
     v0 = as_vector(0.0 if cfg.robot.v0 is None else cfg.robot.v0, n, "robot.v0")
     env = build_environment(cfg, m)
     pc = cfg.plant

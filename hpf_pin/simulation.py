@@ -199,9 +199,11 @@ class Simulation:
         little); ``result.timing`` has the microseconds per period.
         """
         from . import hooks as hk
+        from .guards import check_run_size
 
-        self.reset()
         N = int(round((self.duration if duration is None else duration) / self.dt))
+        check_run_size([(N, self.plant.robot.n, self.env.m, self.env.s)], "duration")  # before allocating the log
+        self.reset()
         rec = hk.Recorder(self, N, self.singularity_threshold)
         limits = hk.TorqueLimits(self.effort_limit, self.clip_torque, rec.warnings)
         chain = [rec, hk.DivergenceGuard(self.plant, self.max_velocity, self.dt)]

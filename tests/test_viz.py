@@ -305,9 +305,8 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no meshcat server answers" in err[0]
     for bad in (["--viz-rate", "30"], ["--viz", "--viz-rate", "0"], ["--viz", "--viz-rate", "x"]):
-        with pytest.raises(SystemExit) as exc:
-            run_cli(*bad)
-        assert exc.value.code == 2
+        assert run_cli(*bad) == 2  # main() returns the status of a usage error, too
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
 # ---------------------------------------------------------- without a browser

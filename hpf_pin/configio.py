@@ -1,0 +1,246 @@
+"""Config text in, our words out: a guarded YAML reader and validation errors as one line.
+
+The reader refuses what PyYAML alone would accept in silence or choke on: a key given
+twice in one mapping, aliases that expand past :data:`MAX_VALUES` values (a "billion
+laughs" document), a recursive alias, nesting deeper than :data:`MAX_DEPTH` and files
+over :data:`MAX_BYTES`. :func:`format_errors` renders a pydantic ValidationError as
+``<field>: <value>: <what is allowed>`` per error, with the config path of the field
+(the union tags and validator names pydantic puts in its locations are left out).
+"""
+
+from __future__ import annotations
+
+import types
+from pathlib import Path
+from typing import Annotated, Any, Optional, Union, get_args, get_origin
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from .errors import ConfigError
+
+__all__ = ["load_yaml_text", "read_yaml_file", "format_errors", "show", "MAX_BYTES", "MAX_VALUES", "MAX_DEPTH"]
+
+MAX_BYTES = 10 * 2**20  # a config file's size
+MAX_VALUES = 1_000_000  # values of a document once its aliases are expanded
+MAX_DEPTH = 100  # nesting levels
+_MERGE = "tag:yaml.org,2002:merge"
+
+
+# ------------------------------------------------------------------ YAML
+def _check_nodes(root: yaml.Node, source: str) -> None:
+    """Duplicate keys, recursive aliases, depth and the expanded size of a composed document."""
+    sizes: dict[int, Optional[int]] = {}  # id(node) -> expanded values (None: being counted)
+
+    def count(node: yaml.Node, depth: int, path: str) -> int:
+        where = f"{source}: {path or '<top>'}"
+        key = id(node)
+        if key in sizes:
+            if sizes[key] is None:
+                raise ConfigError(f"{where}: an alias refers to itself (a recursive structure); "
+                                  "a config must be a tree")
+            return sizes[key]
+        if depth > MAX_DEPTH:
+            raise ConfigError(f"{where}: nested more than {MAX_DEPTH} levels deep")
+        sizes[key] = None
+        total = 1
+        if isinstance(node, yaml.SequenceNode):
+            for i, child in enumerate(node.value):
+                total += count(child, depth + 1, f"{path}.{i}" if path else str(i))
+        elif isinstance(node, yaml.MappingNode):
+            seen: dict[tuple, int] = {}
+            for k, v in node.value:
+                name = k.value if isinstance(k, yaml.ScalarNode) else "<key>"
+                sub = f"{path}.{name}" if path else str(name)
+                if isinstance(k, yaml.ScalarNode) and k.tag != _MERGE:
+                    line = k.start_mark.line + 1
+                    if (k.tag, k.value) in seen:
+                        raise ConfigError(f"{source}: {sub}: given twice (lines {seen[(k.tag, k.value)]} and "
+                                          f"{line}); a key may appear only once in a mapping")
+                    seen[(k.tag, k.value)] = line
+                total += count(k, depth + 1, sub) + count(v, depth + 1, sub)
+        sizes[key] = total
+        if total > MAX_VALUES:
+            raise ConfigError(f"{where}: its aliases expand to more than {MAX_VALUES:,} values; "
+                              "write the values out (aliases may not multiply a document)")
+        return total
+
+    count(root, 0, "")
+
+
+def load_yaml_text(text: str, source: str) -> object:
+    """The document of YAML ``text`` (ConfigError naming ``source`` when it is not a sane one)."""
+    loader = yaml.SafeLoader(text)
+    try:
+        try:
+            node = loader.get_single_node()
+        except RecursionError:
+            raise ConfigError(f"{source}: nested more than {MAX_DEPTH} levels deep") from None
+        if node is None:
+            return None
+        _check_nodes(node, source)
+        return loader.construct_document(node)
+    except yaml.YAMLError as exc:
+        first = str(exc).replace("\n", " ").strip()
+        raise ConfigError(f"{source}: not valid YAML: {first[:300]}") from None
+    except (RecursionError, MemoryError):
+        raise ConfigError(f"{source}: too deeply nested or too large to read") from None
+    finally:
+        loader.dispose()
+
+
+def read_yaml_file(path: Path) -> object:
+    """The YAML document of one file (ConfigError when it cannot be read as one)."""
+    try:
+        found = path.is_file()
+        size = path.stat().st_size if found else 0
+    except (OSError, ValueError) as exc:  # a name too long, a NUL in it
+        raise ConfigError(f"config file {str(path)!r}: not a usable path ({getattr(exc, 'strerror', None) or exc})") \
+            from None
+    if not found:
+        what = "is a folder, not a config file" if path.is_dir() else "does not exist"
+        raise ConfigError(f"config file {str(path)!r} {what}")
+    if size > MAX_BYTES:
+        raise ConfigError(f"{path}: {size / 2**20:.1f} MB: a config file may be at most {MAX_BYTES // 2**20} MB")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a text (UTF-8) file") from None
+    except OSError as exc:
+        raise ConfigError(f"config file {str(path)!r}: cannot be read ({exc.strerror or exc})") from None
+    return load_yaml_text(text, str(path))
+
+
+# ------------------------------------------------------------------ errors
+def show(value: Any, limit: int = 60) -> str:
+    """A value as a config would write it, shortened."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if value is None:
+        return "null"
+    if isinstance(value, dict):
+        return "a mapping" if len(repr(value)) > limit else repr(value)
+    text = repr(value).replace("\n", " ")
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _unwrap(tp):
+    """``tp`` without Annotated and Optional."""
+    while True:
+        origin = get_origin(tp)
+        if origin is Annotated:
+            tp = get_args(tp)[0]
+        elif origin in (Union, types.UnionType):
+            members = [a for a in get_args(tp) if a is not type(None)]
+            if len(members) != 1:
+                return tp
+            tp = members[0]
+        else:
+            return tp
+
+
+def _members(tp) -> Optional[dict[str, type]]:
+    """The models of a union of models, by their ``type`` tag (None for other types)."""
+    if get_origin(tp) not in (Union, types.UnionType):
+        return None
+    out = {}
+    for m in get_args(tp):
+        if isinstance(m, type) and issubclass(m, BaseModel) and "type" in m.model_fields:
+            for tag in get_args(m.model_fields["type"].annotation) or (m.model_fields["type"].default,):
+                out[str(tag)] = m
+    return out or None
+
+
+def _walk(root: type, loc: tuple) -> tuple[list, Any]:
+    """The config path of a pydantic location (union tags left out) and the type found there."""
+    out, tp = [], root
+    for seg in loc:
+        tp = _unwrap(tp)
+        members = _members(tp)
+        if members is not None:
+            by_name = {c.__name__: c for c in members.values()}
+            if isinstance(seg, str) and (seg in members or seg in by_name):
+                tp = members.get(seg) or by_name[seg]
+                continue
+            tp = None
+        out.append(seg)
+        if isinstance(tp, type) and issubclass(tp, BaseModel):
+            field = tp.model_fields.get(seg) if isinstance(seg, str) else None
+            tp = field.annotation if field is not None else None
+        elif get_origin(tp) in (list, dict):
+            tp = get_args(tp)[-1]
+        elif get_origin(tp) is tuple and isinstance(seg, int) and seg < len(get_args(tp)):
+            tp = get_args(tp)[seg]
+        else:
+            tp = None
+    return out, tp
+
+
+def _keys(tp) -> str:
+    tp = _unwrap(tp)
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return ", ".join(k for k in tp.model_fields if k != "base_dir")
+    return ""
+
+
+_WORDS = {
+    "missing": "missing: required",
+    "float_type": "expected a number", "float_parsing": "expected a number",
+    "finite_number": "expected a finite number",
+    "int_type": "expected a whole number", "int_parsing": "expected a whole number",
+    "int_from_float": "expected a whole number", "bool_type": "expected true or false",
+    "bool_parsing": "expected true or false", "string_type": "expected text (a string)",
+    "list_type": "expected a list", "tuple_type": "expected a list", "set_type": "expected a list",
+    "dict_type": "expected a mapping (key: value)", "model_type": "expected a mapping (key: value)",
+    "model_attributes_type": "expected a mapping (key: value)",
+}
+
+
+def _one(e: dict, root: type) -> str:
+    path, tp = _walk(root, tuple(e["loc"]))
+    field = ".".join(str(x) for x in path) or "<top>"
+    kind, ctx, got = e["type"], e.get("ctx") or {}, e.get("input")
+    if kind == "extra_forbidden":
+        keys = _keys(_walk(root, tuple(e["loc"])[:-1])[1])
+        return f"{field}: unknown key" + (f"; allowed keys: {keys}" if keys else "")
+    if kind == "missing":
+        return f"{field}: missing: required"
+    if kind in ("union_tag_invalid", "union_tag_not_found"):
+        members = _members(_unwrap(tp))
+        tags = ", ".join(repr(t) for t in members) if members else ctx.get("expected_tags", "")
+        if kind == "union_tag_not_found" and not isinstance(got, dict):
+            return f"{field}: {show(got)}: expected a mapping with a type: one of {tags}"
+        value = show(ctx.get("tag")) if kind == "union_tag_invalid" else "missing"
+        return f"{field}.type: {value}: expected one of {tags}"
+    if kind == "literal_error":
+        words = f"expected {ctx.get('expected', '')}"
+    elif kind == "value_error":
+        words = str(ctx.get("error", e["msg"]))
+        model = _unwrap(tp)
+        if isinstance(model, type) and issubclass(model, BaseModel):  # a model's own check
+            head = words.split(": ", 1)[0]  # "key: value: ..." names one of its keys
+            if head in model.model_fields:
+                return words if field == "<top>" else f"{field}.{words}"
+            return f"{field}: {words}"
+    elif kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}[kind]
+        bound = next(iter(ctx.values()), "")
+        bound = int(bound) if isinstance(bound, float) and bound.is_integer() else bound
+        words = f"must be {op} {bound}"
+    elif kind in ("too_short", "too_long"):
+        words = f"expected {'at least' if kind == 'too_short' else 'at most'} " \
+                f"{ctx.get('min_length', ctx.get('max_length'))} items"
+    else:
+        words = _WORDS.get(kind, e["msg"])
+    return f"{field}: {show(got)}: {words}".replace("\n", " ")
+
+
+def format_errors(err: ValidationError, source: str, root: type, limit: int = 6) -> str:
+    """One line for every error of a ValidationError of ``root``, named by ``source``."""
+    parts = []
+    for e in err.errors(include_url=False):
+        text = _one(e, root)
+        if text not in parts:
+            parts.append(text)
+    more = f"; and {len(parts) - limit} more" if len(parts) > limit else ""
+    return f"{source}: " + "; ".join(parts[:limit]) + more

@@ -1,0 +1,202 @@
+"""Checks made before anything runs: sizes, memory, output paths, and the C++ parsers' output.
+
+A run's log holds 16 arrays (:data:`hpf_pin.simulation.LOG_KEYS`) of one row per control
+period; :func:`log_bytes` is its size. :func:`check_run_size` refuses a run whose
+periods exceed :data:`MAX_STEPS`, or whose logs (with a working copy for the metrics and
+the files) would take more than :data:`MEMORY_SHARE` of the memory available now, with
+the estimate in the message. :func:`writable_dir` and :func:`writable_file` make sure an
+output can be written before the run computes it. :func:`captured_stderr` catches what
+C++ code (urdfdom, inside Pinocchio) prints to the process's stderr, so that only our
+own words reach the terminal.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import tempfile
+import threading
+from pathlib import Path
+from typing import Iterator, Optional, Sequence
+
+from .errors import ConfigError
+
+__all__ = ["MAX_STEPS", "MAX_SUBSTEPS", "MAX_RBF_NODES", "MAX_RBF_SIZE", "MEMORY_SHARE", "log_bytes",
+           "available_memory", "check_run_size", "check_window", "writable_dir", "writable_file", "captured_stderr"]
+
+MAX_STEPS = 100_000_000  # control periods of one run
+MAX_SUBSTEPS = 1000  # integration steps per control period
+MAX_RBF_NODES = 10_000  # nodes of one RBF network
+MAX_RBF_SIZE = 200_000  # nodes x inputs of one RBF network (its work per period)
+MEMORY_SHARE = 0.5  # of the memory available when the run starts
+_WORKING_COPY = 2.0  # the log, plus what the metrics and the files take while written
+
+
+def log_bytes(steps: int, n: int, m: int, s: int) -> int:
+    """Bytes of a run's log: ``steps`` rows of t, manipulability, 9 arrays of n, 3 of m and 2 of s float64."""
+    return int(steps) * (2 + 9 * n + 3 * m + 2 * s) * 8
+
+
+def available_memory() -> Optional[int]:
+    """Bytes of memory available now (MemAvailable, else the free pages), or None if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _size(b: float) -> str:
+    for unit, k in (("TB", 2**40), ("GB", 2**30), ("MB", 2**20), ("kB", 2**10)):
+        if b >= k:
+            return f"{b / k:.3g} {unit}"
+    return f"{b:.0f} B"
+
+
+def check_run_size(runs: Sequence[tuple[int, int, int, int]], field: str = "simulation.duration",
+                   available: Optional[int] = None) -> int:
+    """Refuse runs ``(steps, n, m, s)`` held in memory together that will not fit; returns their log bytes."""
+    total = 0
+    for steps, n, m, s in runs:
+        if steps > MAX_STEPS:
+            raise ConfigError(f"{field}: {steps:.3g} control periods: at most {MAX_STEPS:.0e} per run "
+                              "(a larger simulation.dt, or a shorter duration)")
+        total += log_bytes(steps, n, m, s)
+    avail = available_memory() if available is None else available
+    need = _WORKING_COPY * total
+    if avail is not None and need > MEMORY_SHARE * avail:
+        per = ", ".join(f"{steps:.3g} periods x {log_bytes(1, n, m, s)} B" for steps, n, m, s in runs[:3])
+        raise ConfigError(f"{field}: the log would need about {_size(need)} ({per}{', ...' if len(runs) > 3 else ''}"
+                          f", with its working copy): more than {MEMORY_SHARE:.0%} of the {_size(avail)} of memory "
+                          "available; shorten the run or lengthen simulation.dt")
+    return total
+
+
+def check_window(sim, duration_given: bool = False) -> Optional[str]:
+    """The metrics window of a ``simulation`` section must open before its run ends.
+
+    ConfigError if the config itself puts ``settle_time`` past the last period; a warning
+    (returned) when the run was shortened from the command line (``--duration``).
+    """
+    d, dt, s = float(sim.duration), float(sim.dt), float(sim.settle_time)
+    last = (int(round(d / dt)) - 1) * dt  # [s] the last period's time
+    if s <= last + 1e-12:
+        return None
+    if not duration_given:
+        raise ConfigError(f"simulation.settle_time: {s:g}: the metrics window must open before the run ends "
+                          f"(the last period is at t = {last:g} s of simulation.duration = {d:g} s)")
+    return (f"the run ends at --duration {d:g} s, before the metrics window opens at simulation.settle_time = "
+            f"{s:g} s: the windowed metrics will be null (the _full ones cover the run)")
+
+
+# ------------------------------------------------------------------ output paths
+def _reason(exc: OSError) -> str:
+    return exc.strerror or str(exc)
+
+
+def writable_dir(path: str | Path, field: str) -> Path:
+    """``path`` as a folder that exists (created if needed) and can be written to (ConfigError otherwise)."""
+    path = Path(path)
+    try:
+        if path.exists() and not path.is_dir():
+            raise ConfigError(f"{field}: {str(path)!r}: exists and is not a folder; give a folder to write the "
+                              "run into")
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".hpf-pin-probe-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ConfigError(f"{field}: {str(path)!r}: cannot write there ({_reason(exc)}); give a folder you can "
+                          "write to") from None
+    except ValueError as exc:  # a NUL byte in the path
+        raise ConfigError(f"{field}: {str(path)!r}: not a usable path ({exc})") from None
+    return path
+
+
+def writable_file(path: str | Path, field: str) -> Path:
+    """``path`` as a file that can be (re)written: not a folder, in a folder that can be written to."""
+    path = Path(path)
+    try:
+        is_dir = path.is_dir()
+    except (OSError, ValueError):
+        is_dir = False
+    if is_dir:
+        raise ConfigError(f"{field}: {str(path)!r}: is a folder; give the path of a file")
+    writable_dir(path.parent, field)
+    return path
+
+
+# ------------------------------------------------------------------ C++ output
+_FD_LOCK = threading.RLock()
+
+
+@contextlib.contextmanager
+def captured_stderr() -> Iterator[list[str]]:
+    """Send what is written to file descriptor 2 (C and C++ code, too) to a temporary file.
+
+    The yielded list gets the lines written, once the block ends. Nothing is redirected
+    if the descriptor cannot be duplicated. Other threads' output to stderr in the
+    meantime is caught as well (the redirection is process-wide; it is meant to be brief).
+    """
+    lines: list[str] = []
+    with _FD_LOCK:
+        try:
+            sys.stderr.flush()
+        except (AttributeError, ValueError, OSError):
+            pass
+        try:
+            saved = os.dup(2)
+        except OSError:
+            yield lines
+            return
+        with tempfile.TemporaryFile() as tmp:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                yield lines
+            finally:
+                os.dup2(saved, 2)
+                os.close(saved)
+                tmp.seek(0)
+                lines.extend(tmp.read().decode("utf-8", "replace").splitlines())
+
+
+def parser_errors(lines: Sequence[str]) -> list[str]:
+    """The error lines among what urdfdom printed (its ``Error:`` lines, without their source position)."""
+    out = []
+    for line in lines:
+        text = line.strip()
+        if text.startswith("Error:"):
+            out.append(text[len("Error:"):].strip())
+    return out
+
+
+@contextlib.contextmanager
+def captured_logs(name: str) -> Iterator[list[str]]:
+    """Keep the records of logger ``name`` (and its children) from the terminal; the list gets their messages."""
+    import logging
+
+    records: list[str] = []
+
+    class _Keep(logging.Handler):
+        def emit(self, record):
+            records.append(record.getMessage())
+
+    logger, handler = logging.getLogger(name), _Keep()
+    propagate = logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield records
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = propagate
+
+
+__all__ += ["parser_errors", "captured_logs"]
