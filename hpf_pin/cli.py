@@ -401,9 +401,20 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _interrupt_children() -> None:
+    """SIGINT to this process's worker processes (``compare``), as Ctrl-C in a terminal gives them."""
+    import multiprocessing
+    import os
+
+    for child in multiprocessing.active_children():
+        with contextlib.suppress(OSError, ValueError, TypeError):
+            os.kill(child.pid, signal.SIGINT)
+
+
 @contextlib.contextmanager
 def _terminate_as_interrupt() -> Iterator[None]:
-    """In the main thread, SIGTERM raises KeyboardInterrupt (as Ctrl-C does); the old handler is put back after."""
+    """In the main thread, SIGTERM raises KeyboardInterrupt and interrupts the worker processes (as Ctrl-C
+    does); the old handler is put back after."""
     _SIGNALS["terminated"] = False
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -411,6 +422,7 @@ def _terminate_as_interrupt() -> Iterator[None]:
 
     def on_term(signum, frame):
         _SIGNALS["terminated"] = True
+        _interrupt_children()
         raise KeyboardInterrupt
 
     try:
@@ -472,6 +484,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             _say("error", f"{where}{exc.strerror or exc}")
             return EXIT_BAD_INPUT
         except Exception as exc:  # a bug of hpf_pin, not of the input: say so, in one line
+            from .simulation import is_interrupt
+
+            if is_interrupt(exc):  # Ctrl-C inside a compiled call
+                print("hpf-pin: interrupted" + (" (SIGTERM)" if _SIGNALS["terminated"] else ""), file=sys.stderr)
+                return _interrupted_status()
             _say("error", f"internal error ({type(exc).__name__}: {exc}); please report it")
             return EXIT_FAILED
 

@@ -99,31 +99,56 @@ def _run_one(cfg, out_dir: str) -> dict:
     return {"name": cfg.name, "arrays": result.arrays, "K_minus": result.K_minus, "metrics": metrics}
 
 
+def _run_all(cfgs, out: Path, workers: int, log) -> dict[str, dict]:
+    """The results of the runs, by name. On KeyboardInterrupt the runs not started are dropped and
+    the running ones (interrupted in their own processes, as Ctrl-C does) are collected."""
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    results: dict[str, dict] = {}
+    if workers <= 1 or len(cfgs) == 1:
+        for cfg in cfgs:
+            r = _run_one(cfg, str(out))
+            _collect(r, results, log)
+            if r["metrics"]["interrupted"]:
+                break  # Ctrl-C stops the comparison, not only the run
+        return results
+    ctx = multiprocessing.get_context("spawn")
+    pending, running = list(cfgs), {}
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        try:
+            while pending or running:
+                while pending and len(running) < workers:  # no run waits in a queue: Ctrl-C drops the rest
+                    cfg = pending.pop(0)
+                    running[pool.submit(_run_one, cfg, str(out))] = cfg.name
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    del running[fut]
+                    _collect(fut.result(), results, log)
+        except KeyboardInterrupt:
+            for fut in running:  # their processes had Ctrl-C too: they end soon, with their logs
+                if fut.exception() is None:
+                    _collect(fut.result(), results, log)
+    return results
+
+
+def _collect(r: dict, results: dict, log) -> None:
+    results[r["name"]] = r
+    print(f"hpf-pin: {r['name']}: {'interrupted' if r['metrics']['interrupted'] else 'done'}", file=log)
+
+
 def run_comparison(cmp, out: Path, workers: int = 2, log=sys.stderr) -> list[dict]:
     """Run every scenario of ``cmp`` (a process pool of ``workers``) and write the outputs.
 
     Writes out/comparison.json, out/comparison.md, out/figure.png and out/<run>/log.npz
-    (with metrics.json and config.yaml). Returns the comparison.json entries.
+    (with metrics.json and config.yaml). Returns the comparison.json entries. After
+    Ctrl-C (each run's own process interrupted too, as a terminal does) the runs done or
+    interrupted so far are written, and their entries say ``interrupted``.
     """
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cfgs = cmp.scenarios
-    results: dict[str, dict] = {}
-    if workers <= 1 or len(cfgs) == 1:
-        for cfg in cfgs:
-            results[cfg.name] = _run_one(cfg, str(out))
-            print(f"hpf-pin: {cfg.name}: done", file=log)
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(_run_one, cfg, str(out)): cfg.name for cfg in cfgs}
-            for fut in futures:
-                r = fut.result()
-                results[r["name"]] = r
-                print(f"hpf-pin: {r['name']}: done", file=log)
+    results = _run_all(cmp.scenarios, out, workers, log)
+    cfgs = [cfg for cfg in cmp.scenarios if cfg.name in results]
     entries = []
     for cfg in cfgs:
         r = results[cfg.name]
@@ -142,6 +167,8 @@ def run_comparison(cmp, out: Path, workers: int = 2, log=sys.stderr) -> list[dic
     if runs:
         with replacing(out / "figure.png") as tmp:
             plot_runs(runs, results[cfgs[0].name]["K_minus"], tmp, cfgs[0].robot.task_axes, title=cmp.name)
+    if len(cfgs) < len(cmp.scenarios):
+        raise KeyboardInterrupt  # what was not run stays not run; what ran is written
     return entries
 
 

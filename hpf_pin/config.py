@@ -434,7 +434,7 @@ class ComparisonConfig(Strict):
         names = [r.name for r in self.runs]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise ValueError(f"run names must be unique; repeated: {dup}")
+            raise ValueError(f"runs: {dup}: run names must be unique (each names its output folder)")
         return self
 
 

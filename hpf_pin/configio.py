@@ -10,6 +10,7 @@ over :data:`MAX_BYTES`. :func:`format_errors` renders a pydantic ValidationError
 
 from __future__ import annotations
 
+import re
 import types
 from pathlib import Path
 from typing import Annotated, Any, Optional, Union, get_args, get_origin
@@ -70,8 +71,9 @@ def _check_nodes(root: yaml.Node, source: str) -> None:
 
 def load_yaml_text(text: str, source: str) -> object:
     """The document of YAML ``text`` (ConfigError naming ``source`` when it is not a sane one)."""
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)  # its reader refuses control characters already
         try:
             node = loader.get_single_node()
         except RecursionError:
@@ -86,7 +88,8 @@ def load_yaml_text(text: str, source: str) -> object:
     except (RecursionError, MemoryError):
         raise ConfigError(f"{source}: too deeply nested or too large to read") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def read_yaml_file(path: Path) -> object:
@@ -192,13 +195,19 @@ _WORDS = {
     "bool_parsing": "expected true or false", "string_type": "expected text (a string)",
     "list_type": "expected a list", "tuple_type": "expected a list", "set_type": "expected a list",
     "dict_type": "expected a mapping (key: value)", "model_type": "expected a mapping (key: value)",
-    "model_attributes_type": "expected a mapping (key: value)",
+    "model_attributes_type": "expected a mapping (key: value)", "invalid_key": "keys must be text",
 }
+
+
+def _segment(x) -> str:
+    """One step of a config path: a plain key as written, anything else quoted."""
+    text = str(x)
+    return text if re.fullmatch(r"[\w+-]+", text) else show(text, 30)
 
 
 def _one(e: dict, root: type) -> str:
     path, tp = _walk(root, tuple(e["loc"]))
-    field = ".".join(str(x) for x in path) or "<top>"
+    field = ".".join(_segment(x) for x in path) or "<top>"
     kind, ctx, got = e["type"], e.get("ctx") or {}, e.get("input")
     if kind == "extra_forbidden":
         keys = _keys(_walk(root, tuple(e["loc"])[:-1])[1])

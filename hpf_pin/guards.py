@@ -105,9 +105,12 @@ def writable_dir(path: str | Path, field: str) -> Path:
     """``path`` as a folder that exists (created if needed) and can be written to (ConfigError otherwise)."""
     path = Path(path)
     try:
-        if path.exists() and not path.is_dir():
-            raise ConfigError(f"{field}: {str(path)!r}: exists and is not a folder; give a folder to write the "
-                              "run into")
+        blocked = path.exists() and not path.is_dir()
+    except (OSError, ValueError):
+        blocked = False  # mkdir says why below
+    if blocked:
+        raise ConfigError(f"{field}: {str(path)!r}: exists and is not a folder; give a folder to write into")
+    try:
         path.mkdir(parents=True, exist_ok=True)
         fd, probe = tempfile.mkstemp(prefix=".hpf-pin-probe-", dir=path)
         os.close(fd)
@@ -169,11 +172,19 @@ def captured_stderr() -> Iterator[list[str]]:
 
 def parser_errors(lines: Sequence[str]) -> list[str]:
     """The error lines among what urdfdom printed (its ``Error:`` lines, without their source position)."""
+    import re
+
     out = []
     for line in lines:
         text = line.strip()
         if text.startswith("Error:"):
-            out.append(text[len("Error:"):].strip())
+            text = text[len("Error:"):].strip()
+            xml = re.match(r"Error=XML_ERROR_(\w+) ErrorID=\d+ \(0x[0-9a-fA-F]+\) Line number=(\d+)(?::\s*(.*))?", text)
+            if xml:  # tinyxml's words
+                kind, line_no, rest = xml.groups()
+                text = f"not well-formed XML ({kind.lower().replace('_', ' ')}) at line {line_no}" + \
+                       (f": {rest}" if rest else "")
+            out.append(text)
     return out
 
 

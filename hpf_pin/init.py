@@ -748,13 +748,20 @@ def _resolve(robot: str) -> tuple[Path, dict, str, str, str]:
 
 
 def _load(path: Path, field_name: str) -> tuple[pin.Model, str]:
-    xml = path.read_text(encoding="utf-8")
+    from .errors import ModelError
+    from .robot import parse_urdf
+
     try:
-        model = pin.buildModelFromXML(xml)
+        xml = path.read_text(encoding="utf-8")
+    except (OSError, ValueError) as exc:  # unreadable, not UTF-8
+        raise ConfigError(f"{field_name}: {str(path)!r}: cannot be read as text ({exc})") from None
+    try:
+        model = parse_urdf(xml, f"{field_name}: the URDF {str(path)!r}")
         ET.fromstring(xml)
-    except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ConfigError(f"{field_name}: the URDF {str(path)!r} does not parse: {first}") from None
+    except ModelError as exc:
+        raise ConfigError(str(exc)) from None
+    except ET.ParseError as exc:
+        raise ConfigError(f"{field_name}: the URDF {str(path)!r} does not parse: {exc}") from None
     return model, xml
 
 

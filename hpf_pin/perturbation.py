@@ -76,5 +76,8 @@ def perturb_urdf(xml: str, perturbation) -> str:
             origin[:3, 3] = edit.xyz
         joint.origin = origin
     with captured_logs("yourdfpy"), captured_stderr():
-        out = urdf.write_xml_string()
+        try:
+            out = urdf.write_xml_string()
+        except Exception as exc:  # a value yourdfpy cannot write back
+            raise ModelError(f"nominal: the URDF with the nominal edits cannot be written: {exc}") from None
     return out.decode() if isinstance(out, bytes) else out

@@ -17,9 +17,12 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .errors import ConfigError
+from .guards import MAX_RBF_SIZE
 from .kernels.common import rbf_features
 
-__all__ = ["RBFNetwork", "build_rbf", "rbf_for"]
+__all__ = ["RBFNetwork", "build_rbf", "rbf_for", "MAX_GRID"]
+
+MAX_GRID = 20000  # nodes of a grid layout
 
 
 class RBFNetwork:
@@ -67,8 +70,9 @@ class RBFNetwork:
         elif layout == "random":
             centres = np.random.default_rng(seed).uniform(-1.0, 1.0, size=(nodes, d))
         elif layout == "grid":
-            if per_input ** d > 20000:
-                raise ConfigError(f"rbf.per_input: a grid of {per_input}^{d} nodes is too large")
+            if per_input ** d > MAX_GRID:
+                raise ConfigError(f"rbf.per_input: {per_input}: a grid of {per_input}^{d} = {per_input ** d:.3g} "
+                                  f"nodes; at most {MAX_GRID} (fewer points per input, or another layout)")
             axes = np.meshgrid(*[np.linspace(-1.0, 1.0, per_input)] * d, indexing="ij")
             centres = np.stack([g.ravel() for g in axes], axis=1)
         else:
@@ -82,6 +86,9 @@ class RBFNetwork:
 def build_rbf(cfg, lower: np.ndarray, upper: np.ndarray, field: str) -> RBFNetwork:
     """The network for inputs (q, v) of an arm with joint limits [lower, upper] (n,) [rad]."""
     n = len(lower)
+    if cfg.layout != "grid" and cfg.nodes * 2 * n > MAX_RBF_SIZE:
+        raise ConfigError(f"{field}.nodes: {cfg.nodes}: {cfg.nodes} nodes x {2 * n} inputs is more than "
+                          f"{MAX_RBF_SIZE} (the network's work per period); use fewer nodes")
     if cfg.layout == "diagonal":
         lo, hi = cfg.range
         if not hi > lo:
@@ -100,8 +107,12 @@ def build_rbf(cfg, lower: np.ndarray, upper: np.ndarray, field: str) -> RBFNetwo
     v_ranges = np.tile(v, (n, 1)) if v.shape == (2,) else v
     if v_ranges.shape != (n, 2):
         raise ConfigError(f"{field}.v_range: expected one [low, high] or {n} of them")
-    return RBFNetwork.from_ranges(np.vstack([q_ranges, v_ranges]), cfg.nodes, cfg.width,
-                                  layout=cfg.layout, seed=cfg.seed, per_input=cfg.per_input)
+    try:
+        return RBFNetwork.from_ranges(np.vstack([q_ranges, v_ranges]), cfg.nodes, cfg.width,
+                                      layout=cfg.layout, seed=cfg.seed, per_input=cfg.per_input)
+    except ConfigError as exc:  # its messages say "rbf.<field>": name the section too
+        text = str(exc)
+        raise ConfigError(f"{field}{text[3:]}" if text.startswith("rbf.") else text) from None
 
 
 def rbf_for(cfg, robot, field: str) -> RBFNetwork:

@@ -27,7 +27,7 @@ from .plant import Plant
 from .robot import ModelTerms, RobotModel
 from .trajectories import VectorTrajectory
 
-__all__ = ["References", "Simulation", "SimulationResult", "RunOptions", "Period", "LOG_KEYS"]
+__all__ = ["References", "Simulation", "SimulationResult", "RunOptions", "Period", "LOG_KEYS", "is_interrupt"]
 
 #: Arrays of a run's log, with their units.
 LOG_KEYS = {
@@ -141,6 +141,18 @@ class Period(NamedTuple):
     tau: np.ndarray  # applied [N m]
 
 
+def is_interrupt(exc: BaseException) -> bool:
+    """KeyboardInterrupt, or the SystemError a compiled (numba) call turns one into when the
+    signal arrives during the call."""
+    while exc is not None:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        if not isinstance(exc, SystemError):
+            return False
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 class Simulation:
     """Runs plant, observer and controller for ``duration`` seconds at period ``dt``."""
 
@@ -228,6 +240,10 @@ class Simulation:
             diverged = f"numerical failure at t = {k * self.dt:.3f} s: {exc}"  # rows before step k are complete
         except KeyboardInterrupt:
             interrupted = True  # rows before step k are complete
+        except SystemError as exc:  # Ctrl-C inside a compiled kernel's call comes out wrapped
+            if not is_interrupt(exc):
+                raise
+            interrupted = True
         finally:
             rec.flush()
             if bar is not None:

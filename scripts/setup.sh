@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up hpf_pin on a fresh machine: a virtual environment in .venv with the package.
 #   bash scripts/setup.sh          the package and its dependencies (PyPI wheels)
-#   bash scripts/setup.sh --test   also pytest and ruff, and Debian's chromium for the viewer test
+#   bash scripts/setup.sh --test   also pytest, ruff and hypothesis, and Debian's chromium for the viewer test
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}

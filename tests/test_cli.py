@@ -1,10 +1,16 @@
-"""CLI smoke tests: files written, one-line errors, divergence keeps the log."""
+"""CLI smoke tests: files written, one-line errors, divergence keeps the log, signals, warnings once."""
 
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
+import pytest
 import yaml
 
 from hpf_pin.cli import main
@@ -75,3 +81,47 @@ def test_csv_log_matches_the_npz(tmp_path):
     assert np.allclose(table[:, header.index("F_0")], log["F"][:, 0])
     assert np.allclose(table[:, header.index("q_1")], log["q"][:, 1])
     assert not (out / "figure.png").exists()
+
+
+def _short_config(tmp_path, **simulation) -> str:
+    d = yaml.safe_load((CONFIGS / "paper_two_link.yaml").read_text())
+    d["robot"]["urdf"] = str(CONFIGS.parent / "robots" / "two_link.urdf")
+    d["simulation"].update(simulation)
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(d))
+    return str(tmp_path / "c.yaml")
+
+
+@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_keeps_the_partial_log_and_exits_non_zero(tmp_path, sig, status):
+    """SIGTERM is handled like Ctrl-C: the log so far is written; the status says which it was."""
+    out = tmp_path / "o"
+    env = dict(os.environ, PYTHONPATH=str(CONFIGS.parent))
+    p = subprocess.Popen([sys.executable, "-m", "hpf_pin.cli", "run", _short_config(tmp_path, duration=600.0),
+                          "--no-progress", "--no-figure", "--no-check", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        for line in p.stderr:
+            if line.startswith("hpf-pin: running"):
+                break
+        time.sleep(0.5)
+        p.send_signal(sig)
+        err = p.stderr.read()
+        assert p.wait(timeout=60) == status, err
+    finally:
+        p.kill()
+    assert "Traceback" not in err and "interrupted at step" in err
+    metrics = json.loads((out / "metrics.json").read_text())
+    log = np.load(out / "log.npz")
+    assert metrics["interrupted"] and 0 < metrics["steps"] < 600_000 and len(log["t"]) == metrics["steps"]
+    assert json.loads((out / "run.json").read_text())["versions"]["pinocchio"]
+
+
+def test_compare_prints_each_run_warning_once_in_our_words(tmp_path, capfd):
+    d = yaml.safe_load(open(_short_config(tmp_path, duration=0.05, settle_time=0.0)))
+    d["runs"] = [{"name": "RC", "controller": {"type": "raibert_craig"}}, {"name": "HP"}]  # RC: over the limit
+    (tmp_path / "cmp.yaml").write_text(yaml.safe_dump(d))
+    assert main(["compare", str(tmp_path / "cmp.yaml"), "--workers", "1", "--out", str(tmp_path / "o")]) == 0
+    err = capfd.readouterr().err
+    warns = [x for x in err.splitlines() if "warning" in x.lower()]
+    assert len(warns) == 1 and warns[0].startswith("hpf-pin: warning: RC: torque limit hit"), err
+    assert "RuntimeWarning" not in err and "HpfPinWarning" not in err

@@ -84,13 +84,15 @@ def load_robot_geometry(urdf_path: str | Path, ee_frame: str, joints: Optional[S
     :func:`package_dirs`. ``joints`` and ``locked`` select the actuated joints as the
     config's ``robot`` section does. Without visual geometry (or with meshes that cannot
     be found) the arm is drawn as a skeleton (:func:`skeleton_geometry`)."""
+    from ..guards import captured_stderr
     from ..robot import lock_plan
 
     urdf_path = Path(urdf_path)
     if not urdf_path.is_file():
         raise ViewerError(f"URDF file {str(urdf_path)!r} does not exist")
     try:
-        model = pin.buildModelFromUrdf(str(urdf_path))
+        with captured_stderr():  # urdfdom's own lines stay off the terminal
+            model = pin.buildModelFromUrdf(str(urdf_path))
     except Exception as exc:
         raise ViewerError(f"URDF {str(urdf_path)!r} does not parse: {str(exc).strip().splitlines()[:1]}") from None
     if not model.existFrame(ee_frame):
@@ -98,8 +100,9 @@ def load_robot_geometry(urdf_path: str | Path, ee_frame: str, joints: Optional[S
     plan = lock_plan(model, joints, dict(locked or {}))
     note = ""
     try:
-        visual = pin.buildGeomFromUrdf(model, str(urdf_path), pin.GeometryType.VISUAL,
-                                       package_dirs=package_dirs(urdf_path))
+        with captured_stderr():
+            visual = pin.buildGeomFromUrdf(model, str(urdf_path), pin.GeometryType.VISUAL,
+                                           package_dirs=package_dirs(urdf_path))
     except Exception as exc:  # typically a mesh file that is not found
         visual = None
         note = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

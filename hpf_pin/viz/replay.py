@@ -27,6 +27,10 @@ def replay(viewer: Viewer, run_dir: str | Path, fps: float = DEFAULT_FPS) -> Sce
     n = len(a["t"])
     if n == 0:
         raise ConfigError(f"{run_dir}: the log is empty")
+    dof = len(cfg.robot.q0)
+    if a["q"].ndim != 2 or a["q"].shape[1] != dof:
+        raise ConfigError(f"{run_dir}/log.npz: q has shape {list(a['q'].shape)}: expected one column per joint "
+                          f"({dof}, as in config.yaml); the log does not belong to this config")
     dt = float(a["t"][1] - a["t"][0]) if n > 1 else float(cfg.simulation.dt)
     stride = max(1, int(round(1.0 / (fps * dt))))
     idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
