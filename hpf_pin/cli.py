@@ -438,11 +438,15 @@ def _terminate_as_interrupt() -> Iterator[None]:
 
 @contextlib.contextmanager
 def _warnings_once() -> Iterator[None]:
-    """Every warning raised meanwhile is printed once, as one ``hpf-pin: warning:`` line."""
+    """Every warning raised meanwhile is printed once, as one ``hpf-pin: warning:`` line; a library's
+    deprecation notices (about its own code, not the user's input) are not printed."""
     seen: set[str] = set()
+    internal = (DeprecationWarning, PendingDeprecationWarning, ImportWarning)
 
     def show(message, category, filename, lineno, file=None, line=None):
         text = str(message)
+        if issubclass(category, internal):
+            return
         if text not in seen:
             seen.add(text)
             _say("warning", text)

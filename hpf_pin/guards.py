@@ -141,31 +141,34 @@ _FD_LOCK = threading.RLock()
 
 
 @contextlib.contextmanager
-def captured_stderr() -> Iterator[list[str]]:
-    """Send what is written to file descriptor 2 (C and C++ code, too) to a temporary file.
+def captured_stderr(fds: Sequence[int] = (2,)) -> Iterator[list[str]]:
+    """Send what is written to file descriptor 2 (and any other of ``fds``: 1 for stdout), by C and
+    C++ code too, to a temporary file.
 
-    The yielded list gets the lines written, once the block ends. Nothing is redirected
-    if the descriptor cannot be duplicated. Other threads' output to stderr in the
-    meantime is caught as well (the redirection is process-wide; it is meant to be brief).
+    The yielded list gets the lines written, once the block ends. A descriptor that cannot
+    be duplicated is left alone. Other threads' output meanwhile is caught as well (the
+    redirection is process-wide; it is meant to be brief).
     """
     lines: list[str] = []
-    with _FD_LOCK:
-        try:
-            sys.stderr.flush()
-        except (AttributeError, ValueError, OSError):
-            pass
-        try:
-            saved = os.dup(2)
-        except OSError:
-            yield lines
-            return
-        with tempfile.TemporaryFile() as tmp:
-            os.dup2(tmp.fileno(), 2)
+    with _FD_LOCK, contextlib.ExitStack() as stack:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(AttributeError, ValueError, OSError):
+                stream.flush()
+        saved = []
+        for fd in fds:
             try:
-                yield lines
-            finally:
-                os.dup2(saved, 2)
-                os.close(saved)
+                keep = os.dup(fd)
+            except OSError:
+                continue
+            tmp = stack.enter_context(tempfile.TemporaryFile())
+            os.dup2(tmp.fileno(), fd)
+            saved.append((fd, keep, tmp))
+        try:
+            yield lines
+        finally:
+            for fd, keep, tmp in reversed(saved):
+                os.dup2(keep, fd)
+                os.close(keep)
                 tmp.seek(0)
                 lines.extend(tmp.read().decode("utf-8", "replace").splitlines())
 

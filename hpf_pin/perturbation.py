@@ -21,7 +21,7 @@ __all__ = ["perturb_urdf"]
 def _load(xml: str):
     import yourdfpy
 
-    with captured_logs("yourdfpy"), captured_stderr():  # only our own words reach the terminal
+    with captured_logs("yourdfpy"), captured_stderr(fds=(1, 2)):  # only our own words reach the terminal
         try:
             return yourdfpy.URDF.load(io.BytesIO(xml.encode()), build_scene_graph=False, load_meshes=False,
                                       filename_handler=yourdfpy.filename_handler_null)
@@ -75,7 +75,7 @@ def perturb_urdf(xml: str, perturbation) -> str:
         if edit.xyz is not None:
             origin[:3, 3] = edit.xyz
         joint.origin = origin
-    with captured_logs("yourdfpy"), captured_stderr():
+    with captured_logs("yourdfpy"), captured_stderr(fds=(1, 2)):
         try:
             out = urdf.write_xml_string()
         except Exception as exc:  # a value yourdfpy cannot write back

@@ -311,7 +311,7 @@ def parse_urdf(xml: str, source: str = "URDF") -> pin.Model:
     from .guards import captured_stderr, parser_errors
 
     failure = None
-    with captured_stderr() as printed:
+    with captured_stderr(fds=(1, 2)) as printed:  # urdfdom's errors go to stderr, its notes to stdout
         try:
             model = pin.buildModelFromXML(xml)
         except Exception as exc:  # Pinocchio raises ValueError or RuntimeError

@@ -93,21 +93,20 @@ class SimulationResult:
         return self.arrays[key]
 
     def save_npz(self, path: str | Path) -> Path:
+        """The arrays and K_minus as .npz, written atomically."""
+        from .runfolder import _save_npz
+
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, K_minus=self.K_minus, **self.arrays)
+        _save_npz(path, self.arrays, self.K_minus)
         return path
 
     def save_csv(self, path: str | Path) -> Path:
-        """One row per period; vector arrays become columns name_0, name_1, ..."""
-        cols, names = [], []
-        for k, a in self.arrays.items():
-            a2 = a.reshape(len(a), -1)
-            cols.append(a2)
-            names += [k] if a.ndim == 1 else [f"{k}_{i}" for i in range(a2.shape[1])]
-        path = Path(path)
-        np.savetxt(path, np.hstack(cols), delimiter=",", header=",".join(names), comments="")
-        return path
+        """One row per period; vector arrays become columns name_0, name_1, ... (written atomically)."""
+        from .runfolder import _save_csv
+
+        _save_csv(Path(path), self.arrays)
+        return Path(path)
 
 
 @dataclass(frozen=True)

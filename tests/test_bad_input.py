@@ -169,6 +169,7 @@ CASES = [
     ("extends-missing", run_text("extends: nowhere.yaml\n"), ["extends: 'nowhere.yaml': file"]),
     ("extends-nul", run_text("extends: \"a\\0b.yaml\"\n"), ["extends:", "not a usable path"]),
     ("extends-not-mapping", run_text("extends: [a]\n"), ["extends: must be the path of a YAML file"]),
+    ("extends-a-folder", run_text("extends: .\n"), ["extends: '.': file"]),
     # the config's structure, in our words with the config path of the field
     ("unknown-key", run({"controller.K_dd": 1}), ["controller.K_dd: unknown key; allowed keys: type, K_pp"]),
     ("unknown-top-key", run({"simulaton": {}}), ["simulaton: unknown key; allowed keys: name, description"]),
@@ -202,6 +203,14 @@ CASES = [
     ("task-axes", run({"robot.task_axes": ["x", "w"]}), ["robot.task_axes.1: 'w': expected 'x', 'y' or 'z'"]),
     ("urdf-and-name", run({"robot.name": "ur5"}), ["robot: give exactly one of urdf"]),
     ("comparison-in-run", run({"runs": [{"name": "a"}]}), ["this is a comparison config"]),
+    ("inspect-bare-robot", lambda tmp, saved: ["inspect", run_text("robot:\n")(tmp, saved)[1]],
+     ["robot: null: expected a mapping", "environment: missing: required"]),
+    ("inspect-bad-gravity", lambda tmp, saved: ["inspect", run({"robot.gravity": [0, -9.8]})(tmp, saved)[1]],
+     ["robot.gravity: [0, -9.8]: expected 3 numbers"]),
+    ("runs-not-a-list", compare("a"), ["runs: 'a': expected a list"]),
+    ("run-override-unknown", compare([{"name": "a", "controller": {"type": "hpftc", "K_dd": 1}}]),
+     ["runs.0.controller.K_dd: unknown key"]),
+    ("compare-duration-1e9", compare([{"name": "a"}], None, "--duration", "1e9"), ["simulation.duration: 1e+09"]),
     # nominal perturbations: the same expression and finiteness checks as every number
     ("nominal-mass-inf", run({"nominal.links.link1.mass": float("inf")}),
      ["nominal.links.link1.mass: inf: expected a finite number"]),
@@ -268,6 +277,8 @@ CASES = [
     ("config-missing", command("run", "{tmp}/nope.yaml"), ["does not exist"]),
     ("config-is-a-folder", command("run", "{tmp}"), ["is a folder, not a config file"]),
     ("urdf-missing", run({"robot.urdf": "nowhere.urdf"}), ["robot.urdf: file", "nowhere.urdf"]),
+    ("urdf-is-a-folder", run({"robot.urdf": "."}), ["robot.urdf: file", "does not exist"]),
+    ("robot-name-unknown", run({"robot.urdf": None, "robot.name": "no_such_arm"}), ["robot.name: 'no_such_arm'"]),
     ("urdf-nul", run({"robot.urdf": "a\x00b.urdf"}), ["robot.urdf:", "not a usable path"]),
     ("urdf-not-text", run_urdf("", b"\xff\xfe<robot/>"), ["robot.urdf:", "cannot be read as text"]),
     # URDF inertias, as Pinocchio builds the bodies; urdfdom's own output is caught

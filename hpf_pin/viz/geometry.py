@@ -91,7 +91,7 @@ def load_robot_geometry(urdf_path: str | Path, ee_frame: str, joints: Optional[S
     if not urdf_path.is_file():
         raise ViewerError(f"URDF file {str(urdf_path)!r} does not exist")
     try:
-        with captured_stderr():  # urdfdom's own lines stay off the terminal
+        with captured_stderr(fds=(1, 2)):  # urdfdom's own lines stay off the terminal
             model = pin.buildModelFromUrdf(str(urdf_path))
     except Exception as exc:
         raise ViewerError(f"URDF {str(urdf_path)!r} does not parse: {str(exc).strip().splitlines()[:1]}") from None
@@ -100,7 +100,7 @@ def load_robot_geometry(urdf_path: str | Path, ee_frame: str, joints: Optional[S
     plan = lock_plan(model, joints, dict(locked or {}))
     note = ""
     try:
-        with captured_stderr():
+        with captured_stderr(fds=(1, 2)):
             visual = pin.buildGeomFromUrdf(model, str(urdf_path), pin.GeometryType.VISUAL,
                                            package_dirs=package_dirs(urdf_path))
     except Exception as exc:  # typically a mesh file that is not found
