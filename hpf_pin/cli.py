@@ -8,7 +8,8 @@
     hpf-pin init ROBOT [--ee FRAME] [--target-force N] [--out FILE] [--overwrite]
 
 Errors become one line on stderr and a non-zero exit: 2 for bad input (config, URDF,
-arguments, paths, run folders), 1 for a run that diverged or an internal error, 130
+arguments, paths, run folders), 1 for a run that diverged, a failed write (a full disk)
+or an internal error, 130
 for Ctrl-C and 143 for SIGTERM (handled like Ctrl-C); whatever was computed before is
 written first. Every warning is one line, printed once, as ``hpf-pin: warning: ...``.
 """
@@ -30,7 +31,7 @@ from .errors import ConfigError, HpfPinError, HpfPinWarning
 
 __all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED"]
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2  # success; diverged or internal error; bad input
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2  # success; diverged, I/O or internal error; bad input
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # Ctrl-C (SIGINT); SIGTERM (128 + the signal's number)
 _SIGNALS = {"terminated": False}  # set by the SIGTERM handler of main()
 
@@ -483,10 +484,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         except MemoryError:
             _say("error", "out of memory; shorten the run or lengthen simulation.dt")
             return EXIT_FAILED
-        except OSError as exc:  # a file that went away or filled the disk while written
+        except OSError as exc:  # the disk filled, or a file went away, while written (paths are checked before)
             where = f"{exc.filename}: " if exc.filename else ""
             _say("error", f"{where}{exc.strerror or exc}")
-            return EXIT_BAD_INPUT
+            return EXIT_FAILED
         except Exception as exc:  # a bug of hpf_pin, not of the input: say so, in one line
             from .simulation import is_interrupt
 

@@ -83,7 +83,8 @@ def argv(draw, bases, pool):
     return head + middle + tail
 
 
-def test_cli_mutations_exit_with_a_status_and_one_line(place, capsys):
+def test_cli_mutations_exit_with_a_status_and_one_line(place, capsys, monkeypatch):
+    monkeypatch.chdir(place)  # relative outputs (runs/, --out -1, init's default) land here
     bases, pool = _bases(place), _pool(place)
     seen = []
 
