@@ -9,9 +9,9 @@
 
 Errors become one line on stderr and a non-zero exit: 2 for bad input (config, URDF,
 arguments, paths, run folders), 1 for a run that diverged, a failed write (a full disk)
-or an internal error, 130
-for Ctrl-C and 143 for SIGTERM (handled like Ctrl-C); whatever was computed before is
-written first. Every warning is one line, printed once, as ``hpf-pin: warning: ...``.
+or an internal error, 130 for Ctrl-C and 143 for SIGTERM (handled like Ctrl-C);
+whatever was computed before is written first. Every warning is one line, printed
+once, as ``hpf-pin: warning: ...``.
 """
 
 from __future__ import annotations
