@@ -248,6 +248,7 @@ CASES = [
     ("rbf-seed", run({"controller.rbf": {"layout": "random", "seed": -1}}), ["controller.rbf.seed: -1: must be >= 0"]),
     ("substeps-0", run({"plant.substeps": 0}), ["plant.substeps: 0: must be >= 1"]),
     ("substeps-1e6", run({"plant.substeps": 10 ** 6}), ["plant.substeps: 1000000: must be <= 1000"]),
+    ("hgo-eps-tiny", run({"observer": {"type": "hgo", "eps": 1e-300}}), ["observer.eps: 1e-300 s is too small"]),
     ("hidden-1e6", run({"controller": {"type": "nnahpfc", "hidden": 10 ** 6}}),
      ["controller.hidden: 1000000: must be <= 10000"]),
     # run names are folder names inside the output root

@@ -86,9 +86,11 @@ class HighGainObserver(Observer):
         if not (np.all(self.alpha1 > 0) and np.all(self.alpha2 > 0)):
             raise ConfigError(f"observer.alpha1, alpha2: must be > 0 for s^2 + alpha1 s + alpha2 to be Hurwitz, "
                               f"got {self.alpha1.tolist()}, {self.alpha2.tolist()}")
-        h1 = self.dt * self.alpha1 / cfg.eps
-        h2 = (self.dt / cfg.eps) ** 2 * self.alpha2
-        if np.any(h1 >= 2.0) or np.any(h2 >= 4.0 - 2.0 * h1):
+        r = self.dt / cfg.eps  # as a numpy float: a huge ratio gives inf, never an OverflowError
+        h1 = np.float64(r) * self.alpha1
+        with np.errstate(over="ignore"):
+            h2 = np.float64(r) ** 2 * self.alpha2
+        if not (np.all(np.isfinite(h2))) or np.any(h1 >= 2.0) or np.any(h2 >= 4.0 - 2.0 * h1):
             raise ConfigError(f"observer.eps: {cfg.eps:g} s is too small for dt = {self.dt:g} s with alpha1 = "
                               f"{self.alpha1.tolist()}, alpha2 = {self.alpha2.tolist()}: the discretised observer "
                               f"is unstable (need dt alpha1/eps < 2 and (dt/eps)^2 alpha2 < 4 - 2 dt alpha1/eps)")
