@@ -27,7 +27,7 @@ from .plant import Plant
 from .robot import ModelTerms, RobotModel
 from .trajectories import VectorTrajectory
 
-__all__ = ["References", "Simulation", "SimulationResult", "RunOptions", "Period", "LOG_KEYS"]
+__all__ = ["References", "Simulation", "SimulationResult", "RunOptions", "Period", "LOG_KEYS", "is_interrupt"]
 
 #: Arrays of a run's log, with their units.
 LOG_KEYS = {
@@ -93,21 +93,20 @@ class SimulationResult:
         return self.arrays[key]
 
     def save_npz(self, path: str | Path) -> Path:
+        """The arrays and K_minus as .npz, written atomically."""
+        from .runfolder import _save_npz
+
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, K_minus=self.K_minus, **self.arrays)
+        _save_npz(path, self.arrays, self.K_minus)
         return path
 
     def save_csv(self, path: str | Path) -> Path:
-        """One row per period; vector arrays become columns name_0, name_1, ..."""
-        cols, names = [], []
-        for k, a in self.arrays.items():
-            a2 = a.reshape(len(a), -1)
-            cols.append(a2)
-            names += [k] if a.ndim == 1 else [f"{k}_{i}" for i in range(a2.shape[1])]
-        path = Path(path)
-        np.savetxt(path, np.hstack(cols), delimiter=",", header=",".join(names), comments="")
-        return path
+        """One row per period; vector arrays become columns name_0, name_1, ... (written atomically)."""
+        from .runfolder import _save_csv
+
+        _save_csv(Path(path), self.arrays)
+        return Path(path)
 
 
 @dataclass(frozen=True)
@@ -139,6 +138,18 @@ class Period(NamedTuple):
     ref: Reference
     tau_cmd: np.ndarray  # commanded [N m]
     tau: np.ndarray  # applied [N m]
+
+
+def is_interrupt(exc: BaseException) -> bool:
+    """KeyboardInterrupt, or the SystemError a compiled (numba) call turns one into when the
+    signal arrives during the call."""
+    while exc is not None:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        if not isinstance(exc, SystemError):
+            return False
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 class Simulation:
@@ -199,9 +210,11 @@ class Simulation:
         little); ``result.timing`` has the microseconds per period.
         """
         from . import hooks as hk
+        from .guards import check_run_size
 
-        self.reset()
         N = int(round((self.duration if duration is None else duration) / self.dt))
+        check_run_size([(N, self.plant.robot.n, self.env.m, self.env.s)], "duration")  # before allocating the log
+        self.reset()
         rec = hk.Recorder(self, N, self.singularity_threshold)
         limits = hk.TorqueLimits(self.effort_limit, self.clip_torque, rec.warnings)
         chain = [rec, hk.DivergenceGuard(self.plant, self.max_velocity, self.dt)]
@@ -226,6 +239,10 @@ class Simulation:
             diverged = f"numerical failure at t = {k * self.dt:.3f} s: {exc}"  # rows before step k are complete
         except KeyboardInterrupt:
             interrupted = True  # rows before step k are complete
+        except SystemError as exc:  # Ctrl-C inside a compiled kernel's call comes out wrapped
+            if not is_interrupt(exc):
+                raise
+            interrupted = True
         finally:
             rec.flush()
             if bar is not None:
