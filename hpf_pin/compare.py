@@ -137,17 +137,18 @@ def _collect(r: dict, results: dict, log) -> None:
     print(f"hpf-pin: {r['name']}: {'interrupted' if r['metrics']['interrupted'] else 'done'}", file=log)
 
 
-def run_comparison(cmp, out: Path, workers: int = 2, log=sys.stderr) -> list[dict]:
+def run_comparison(cmp, out: Path, workers: int = 2, log=None) -> list[dict]:
     """Run every scenario of ``cmp`` (a process pool of ``workers``) and write the outputs.
 
     Writes out/comparison.json, out/comparison.md, out/figure.png and out/<run>/log.npz
     (with metrics.json and config.yaml). Returns the comparison.json entries. After
     Ctrl-C (each run's own process interrupted too, as a terminal does) the runs done or
-    interrupted so far are written, and their entries say ``interrupted``.
+    interrupted so far are written, and their entries say ``interrupted``. Progress lines go to
+    ``log`` (default: sys.stderr).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    results = _run_all(cmp.scenarios, out, workers, log)
+    results = _run_all(cmp.scenarios, out, workers, sys.stderr if log is None else log)  # stderr as it is now
     cfgs = [cfg for cfg in cmp.scenarios if cfg.name in results]
     entries = []
     for cfg in cfgs:
