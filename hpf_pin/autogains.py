@@ -137,9 +137,17 @@ def _fill(section, mapping: dict, g: AutoGains, robot, q0, phi: float, prefix: s
     return type(section).model_validate(data)
 
 
+def _any_auto(x) -> bool:
+    if isinstance(x, dict):
+        return any(_any_auto(v) for v in x.values())
+    if isinstance(x, (list, tuple)):
+        return any(_any_auto(v) for v in x)
+    return _is_auto(x)
+
+
 def has_auto(cfg) -> bool:
     """Whether any gain of the observer or the controller is written ``auto``."""
-    return "auto" in str(cfg.observer.model_dump()) or "auto" in str(cfg.controller.model_dump())
+    return _any_auto(cfg.observer.model_dump()) or _any_auto(cfg.controller.model_dump())
 
 
 def resolve_auto(cfg, nominal, kinematics, env, q0: np.ndarray):

@@ -13,6 +13,7 @@ import numpy as np
 
 from .errors import DivergenceError
 from .kernels.loop import diverged, over_limit
+from .robot import manipulability
 
 __all__ = ["Recorder", "TorqueLimits", "DivergenceGuard", "Progress", "Timer"]
 
@@ -42,7 +43,7 @@ class Recorder:
         self._warned = False
 
     def __call__(self, p) -> None:
-        self._pending.append((p, p.F_e.copy(), getattr(self.controller, "s_hat", None)))
+        self._pending.append((p, getattr(self.controller, "s_hat", None)))  # measure() hands out copies
         if len(self._pending) >= self.CHUNK:
             self.flush()
 
@@ -63,19 +64,18 @@ class Recorder:
         cols = {"t": [p.t for p in P], "v": [p.v for p in P], "v_hat": [p.v_hat for p in P],
                 "tau": [p.tau for p in P], "tau_cmd": [p.tau_cmd for p in P], "tau_e": [p.tau_e for p in P],
                 "X": [p.terms.X for p in P], "X_d": [p.ref.X_d for p in P], "F": [p.F for p in P],
-                "F_d": [p.ref.F_d for p in P], "F_e": [r[1] for r in rows]}
+                "F_d": [p.ref.F_d for p in P], "F_e": [p.F_e for p in P]}
         for key, col in cols.items():
             log[key][k0:k1] = col
-        if rows[0][2] is not None:
-            log["s_hat"][k0:k1] = [r[2] for r in rows]
+        if rows[0][1] is not None:
+            log["s_hat"][k0:k1] = [r[1] for r in rows]
         log["q"][k0:k1] = robot.chart(q)  # one chart per DOF
         log["q_hat"][k0:k1] = robot.chart(q_hat)
         if robot.nq == robot.n:
             log["q_tilde"][k0:k1] = q - q_hat  # q (-) q^ [rad]
         else:
             log["q_tilde"][k0:k1] = [robot.difference(b, a) for a, b in zip(q, q_hat)]
-        J = np.array([p.terms.J for p in P])
-        w = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, 1, 2)), 0.0))
+        w = manipulability(np.array([p.terms.J for p in P]))
         log["manipulability"][k0:k1] = w
         low = np.flatnonzero(w < self.threshold)
         if low.size and not self._warned:

@@ -331,7 +331,7 @@ class Plant:
 
     # -------------------------------------------------------- measurements
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
-        """What leaves the plant: (q (nq,), F_e [N])."""
+        """What leaves the plant: (q (nq,), F_e [N]), fresh arrays the caller may keep."""
         if self._fast:
             model, data, fid = self._model, self._data, self._fid
             if self.v.shape != self._views[1].shape:

@@ -20,7 +20,6 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import DimensionError, FrameNotFound, ModelError
-from .kernels.model import manipulability as _manipulability
 from .kernels.model import symmetric_from_upper
 from .manifold import JointManifold, is_continuous
 
@@ -294,7 +293,7 @@ class RobotModel:
 
     def manipulability(self, J: np.ndarray) -> float:
         """Yoshikawa's measure sqrt(det(J J^T)) of a task Jacobian."""
-        return float(_manipulability(np.ascontiguousarray(J)))
+        return float(manipulability(J))
 
     def _check_q(self, q: np.ndarray, *vectors: np.ndarray) -> None:
         if np.shape(q) != (self.nq,):
@@ -452,3 +451,8 @@ def frame_id(model: pin.Model, name: str) -> int:
                              "alone is a link; pick another frame")
         return bodies[0]
     return ids[0]
+
+
+def manipulability(J: np.ndarray) -> np.ndarray:
+    """Yoshikawa's measure sqrt(det(J J^T)) of a task Jacobian (m, n), or of a stack (..., m, n)."""
+    return np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, -1, -2)), 0.0))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -11,6 +10,7 @@ import numpy as np
 
 from ..environment import ContactEnvironment
 from ..robot import ModelTerms, RobotModel
+from ..stateful import Stateful
 
 __all__ = ["Controller", "ControllerContext", "Reference"]
 
@@ -38,32 +38,15 @@ class ControllerContext:
     dt: float  # [s]
 
 
-class Controller(ABC):
+class Controller(Stateful, ABC):
     """One period: ``step`` returns tau [N m] and advances the controller's own state."""
 
     name = "controller"
     needs_jdot = True  # whether step() reads terms.dJ (else the loop passes None)
-    #: attributes holding state between periods, each with its kind ("q" or "v"); the
-    #: robust gains and learning rates that the stability check sets to zero
-    state_fields: tuple[tuple[str, str], ...] = ()
-    robust_fields: tuple[str, ...] = ()
-    learning_fields: tuple[str, ...] = ()
-
-    #: attributes that make up the whole state (for ``state`` and ``restore``)
-    _state_attrs: tuple[str, ...] = ()
 
     @abstractmethod
     def reset(self) -> None:
         """Return to the initial state (weights, integrators)."""
-
-    def state(self) -> dict:
-        """A copy of the whole state (weights, integrators, the last s^)."""
-        return {a: copy.deepcopy(getattr(self, a)) for a in self._state_attrs}
-
-    def restore(self, state: dict) -> None:
-        """Return to a state from :meth:`state`."""
-        for a, v in state.items():
-            setattr(self, a, copy.deepcopy(v))
 
     @abstractmethod
     def step(self, t: float, q: np.ndarray, v_hat: np.ndarray, F: np.ndarray, tau_e: np.ndarray,

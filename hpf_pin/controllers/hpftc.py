@@ -26,11 +26,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..arrays import as_vector
-from ..kernels.hybrid import hpftc_step, hpftc_torque
+from ..kernels.hybrid import hpftc_step
 from ..robot import ModelTerms
 from ..robust import robust_kind
 from .base import ControllerContext, Reference
-from .hybrid import RBFHybridController, RBFParams, SlidingTerms
+from .hybrid import RBFHybridController, RBFParams
 
 __all__ = ["HPFTCParams", "HPFTC"]
 
@@ -54,7 +54,7 @@ class HPFTC(RBFHybridController):
         self._kind, self._phi = robust_kind(cfg.robust)
 
     def step(self, t, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference):
-        """The reference and the torque in one compiled call (the same kernels as ``_torque``)."""
+        """The hybrid reference and the torque of Eq. (51), in one compiled call."""
         r, net = self.reference, self.net
         e_post, K_np = r.posture_error(q, ref)
         dJ = terms.dJ if r.jdot_feedforward else terms.J
@@ -65,9 +65,3 @@ class HPFTC(RBFHybridController):
                                      net._inv_w2, net.offset_k, net.scale_k, self.W, self.K_d, self.rho,
                                      self._kind, self._phi, self.gamma, self.dt)
         return tau
-
-    def _torque(self, q, v_hat, F, tau_e, terms: ModelTerms, ref: Reference, sl: SlidingTerms):
-        net = self.net
-        return hpftc_torque(terms.M, terms.C, terms.G, sl.dq_r, sl.ddq_r, sl.s_hat, tau_e, self.net_input(q, v_hat),
-                            net.centres, net._inv_w2, net.offset_k, net.scale_k, self.W, self.K_d, self.rho,
-                            self._kind, self._phi, self.gamma, self.dt)

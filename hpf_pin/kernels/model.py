@@ -1,4 +1,4 @@
-"""Small kernels around the model terms: the symmetric M from Pinocchio's upper triangle, manipulability."""
+"""A small kernel around the model terms: the symmetric M from Pinocchio's upper triangle."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 
 from . import njit
 
-__all__ = ["symmetric_from_upper", "manipulability"]
+__all__ = ["symmetric_from_upper"]
 
 
 @njit
@@ -19,10 +19,3 @@ def symmetric_from_upper(M):
             out[i, j] = M[i, j]
             out[j, i] = M[i, j]
     return out
-
-
-@njit
-def manipulability(J):
-    """Yoshikawa's measure sqrt(det(J J^T)) of a task Jacobian [-]."""
-    d = np.linalg.det(J @ J.T)
-    return np.sqrt(d) if d > 0.0 else 0.0

@@ -7,7 +7,6 @@ have n = nv values.
 
 from __future__ import annotations
 
-import copy
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Callable, Optional
@@ -15,6 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..robot import ModelTerms, RobotModel
+from ..stateful import Stateful
 
 __all__ = ["Observer", "ObserverContext"]
 
@@ -29,20 +29,14 @@ class ObserverContext:
     true_velocity: Optional[Callable[[], np.ndarray]] = None  # the oracle's privilege
 
 
-class Observer(ABC):
+class Observer(Stateful, ABC):
     """One period: ``update(q)`` corrects with the new measurement and gives the estimate at
     t_k; ``predict`` propagates over the period with the applied torque.
 
-    ``state_fields`` names the attributes that hold the observer's state between periods,
-    each with its kind: ``"q"`` (a configuration, on the joint manifold) or ``"v"`` (a
-    vector). ``robust_fields`` and ``learning_fields`` name the robust gains and the
-    learning rates that the stability check sets to zero (:mod:`hpf_pin.stability`).
+    The declared state (``state_fields``, ``state()``, ``restore()``) is :class:`Stateful`'s.
     """
 
     name = "observer"
-    state_fields: tuple[tuple[str, str], ...] = ()
-    robust_fields: tuple[str, ...] = ()
-    learning_fields: tuple[str, ...] = ()
 
     @abstractmethod
     def reset(self) -> None:
@@ -54,18 +48,6 @@ class Observer(ABC):
 
     def predict(self, q: np.ndarray, tau: np.ndarray, tau_e: np.ndarray, terms: ModelTerms) -> None:
         """Propagate over one period from q (nq,) with torque tau and contact torque tau_e [N m] held."""
-
-    #: attributes that make up the whole state (for ``state`` and ``restore``)
-    _state_attrs: tuple[str, ...] = ()
-
-    def state(self) -> dict:
-        """A copy of the whole state (estimates, weights, anything pending)."""
-        return {a: copy.deepcopy(getattr(self, a)) for a in self._state_attrs}
-
-    def restore(self, state: dict) -> None:
-        """Return to a state from :meth:`state`."""
-        for a, v in state.items():
-            setattr(self, a, copy.deepcopy(v))
 
     @abstractmethod
     def estimate(self, q) -> tuple[np.ndarray, np.ndarray]:
