@@ -288,6 +288,29 @@ def _positive(text: str) -> float:
 
 
 MAX_WORKERS = 256
+MAX_TRIALS = 1_000_000
+
+
+def _trials(text: str) -> int:
+    """A count of runs, trials or draws, 1 to MAX_TRIALS (an argparse type)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; expected 1 to {MAX_TRIALS}") from None
+    if not 1 <= n <= MAX_TRIALS:
+        raise argparse.ArgumentTypeError(f"{n}: expected a whole number from 1 to {MAX_TRIALS}")
+    return n
+
+
+def _seed(text: str) -> int:
+    """A seed, 0 to 2**63 - 1 (an argparse type)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; expected 0 to 2**63 - 1") from None
+    if not 0 <= n < 2**63:
+        raise argparse.ArgumentTypeError(f"{n}: expected a whole number from 0 to 2**63 - 1")
+    return n
 
 
 def _workers(text: str) -> int:
@@ -335,6 +358,80 @@ def _cmd_compare(args) -> int:
         print(f"hpf-pin: interrupted: {', '.join(interrupted)}; their logs up to then are in {out}", file=sys.stderr)
         return _interrupted_status()
     return EXIT_OK
+
+
+def _engine(args):
+    """The Dask engine of --workers / --scheduler (not started)."""
+    from .engine import Engine
+
+    if args.scheduler and args.workers is not None:
+        raise ConfigError("--workers, --scheduler: give one or the other (a scheduler's cluster has its own workers)")
+    return Engine(workers=args.workers, scheduler=args.scheduler)
+
+
+def _study_out(args, name: str, what: str) -> Path:
+    from .guards import writable_dir
+
+    if args.out:
+        return writable_dir(args.out, "--out")
+    return writable_dir(Path("runs") / f"{name}-{what}", f"--out (default runs/<name>-{what})")
+
+
+def _cmd_sweep(args) -> int:
+    from .study.spec import load_study
+    from .study.sweep import run_sweep
+
+    study = load_study(args.config, args.set or (), args.sample or (), n=args.samples, seed=args.seed,
+                       duration=args.duration)
+    if not study.fields:
+        raise ConfigError(f"{args.config}: nothing to sweep: give --set FIELD=V1,V2,... or --sample FIELD=DIST "
+                          "(or a sweep: section)")
+    out = _study_out(args, study.name, "sweep")
+    if (out / "results.csv").is_file() and not args.resume:
+        raise ConfigError(f"--out: {out / 'results.csv'} exists (a study ran there); pass --resume to continue it, "
+                          "or choose another --out")
+    engine = _engine(args)
+    print(f"hpf-pin: sweep {study.name}: {study.size} runs ({len(study.runs)} runs x {len(study.points())} grid "
+          f"points x {max(1, study.samples)} samples)", file=sys.stderr, flush=True)
+    with engine:
+        print(f"hpf-pin: on {engine.describe()}", file=sys.stderr, flush=True)
+        res = run_sweep(study, out, engine, resume=args.resume, keep_logs=args.keep_logs,
+                        progress=not args.no_progress)
+    print(f"{res.done} runs in {res.elapsed_s:.1f} s: {res.ok} ok, {res.diverged} diverged, {res.failed} failed"
+          + (f"; {res.skipped} skipped (already in the table, or repeating another run's config)" if res.skipped
+             else ""))
+    print("wrote " + ", ".join(str(f) for f in res.files))
+    if res.interrupted:
+        print(f"hpf-pin: interrupted; the rows so far are in {res.table.path} (continue with --resume)",
+              file=sys.stderr)
+        return _interrupted_status()
+    return EXIT_OK
+
+
+def _cmd_tune(args) -> int:
+    from .study.tune import load_tuning, run_tuning
+
+    tuning = load_tuning(args.config, args.param or (), trials=args.trials, seed=args.seed, duration=args.duration)
+    out = _study_out(args, tuning.name, "tune")
+    engine = _engine(args)
+    with engine:
+        print(f"hpf-pin: tune {tuning.name}: {tuning.trials} trials of {tuning.describe()} on {engine.describe()}",
+              file=sys.stderr, flush=True)
+        res = run_tuning(tuning, out, engine, progress=not args.no_progress)
+    print(res.summary())
+    print("wrote " + ", ".join(str(f) for f in res.files))
+    if res.interrupted:
+        print("hpf-pin: interrupted; the trials so far are in the outputs", file=sys.stderr)
+        return _interrupted_status()
+    return EXIT_OK
+
+
+def _engine_options(parser, what: str) -> None:
+    parser.add_argument("--workers", type=_workers, default=None,
+                        help=f"{what} on an embedded Dask LocalCluster of N processes, 1 to {MAX_WORKERS} "
+                             "(default: the number of cores)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help=f"{what} on the Dask cluster at ADDRESS (tcp://host:port; see the README)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -397,8 +494,44 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("config", help="comparison YAML (a scenario plus runs:), e.g. configs/paper_case1.yaml")
     c.add_argument("--out", help="output folder (default: runs/<name>)")
     c.add_argument("--duration", type=_positive, help="override simulation.duration [s] of every run")
-    c.add_argument("--workers", type=_workers, default=2, help=f"parallel processes, 1 to {MAX_WORKERS} (default: 2)")
+    _engine_options(c, "run")
+    c.add_argument("--tune", type=_trials, metavar="N",
+                   help="first tune every run with the same budget of N trials (its observer's and controller's "
+                        "main gains, objective J), then compare the runs as configured and as tuned")
     c.set_defaults(func=_cmd_compare)
+
+    w = sub.add_parser("sweep", help="run a study: a config crossed with a grid of values and Monte-Carlo draws")
+    w.add_argument("config", help="scenario or comparison YAML (its runs: are crossed with the grid), "
+                                  "optionally with a sweep: section")
+    w.add_argument("--set", action="append", metavar="FIELD=V1,V2,...",
+                   help="grid values of a dotted config field (plant.viscous.1, controller.K_d.0.1, "
+                        "nominal.links.link1.mass_scale); repeat for more fields")
+    w.add_argument("--sample", action="append", metavar="FIELD=DIST",
+                   help="draw a field per grid point from uniform(a,b), normal(m,s), loguniform(a,b) or "
+                        "choice(a,b,...)")
+    w.add_argument("--samples", type=_trials, metavar="N", help="draws per grid point (default 10)")
+    w.add_argument("--seed", type=_seed, metavar="S", help="seed of the draws (default 0)")
+    w.add_argument("--duration", type=_positive, help="override simulation.duration [s] of every run")
+    _engine_options(w, "run")
+    w.add_argument("--out", help="output folder (default: runs/<name>-sweep)")
+    w.add_argument("--resume", action="store_true", help="continue the study in --out: skip the runs in its table")
+    w.add_argument("--keep-logs", action="store_true", help="also keep each run's folder (OUT/runs/<run>-<run_id>)")
+    w.add_argument("--no-progress", action="store_true", help="no progress bar")
+    w.set_defaults(func=_cmd_sweep)
+
+    t = sub.add_parser("tune", help="search a method's gains with Optuna (TPE, seeded) on the objective J")
+    t.add_argument("config", help="scenario YAML to tune")
+    t.add_argument("--param", action="append", metavar="FIELD=DIST",
+                   help="a field to search and its range: loguniform(a,b), uniform(a,b) or choice(a,b,...) "
+                        "(default: the method's main gains, log-uniform around their values)")
+    t.add_argument("--trials", type=_trials, default=32, metavar="N", help="trials, the first the config as given "
+                                                                            "(default 32)")
+    t.add_argument("--seed", type=_seed, default=0, metavar="S", help="the sampler's seed (default 0)")
+    t.add_argument("--duration", type=_positive, help="override simulation.duration [s] of every trial")
+    _engine_options(t, "trials run")
+    t.add_argument("--out", help="output folder (default: runs/<name>-tune)")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.set_defaults(func=_cmd_tune)
     return p
 
 

@@ -34,6 +34,8 @@ __all__ = [
     "parse_config",
     "load_comparison",
     "parse_comparison",
+    "run_mappings",
+    "read_config_data",
     "PRESETS",
     "preset_path",
     "TrajectorySpec",
@@ -310,6 +312,7 @@ def parse_config(data: dict, base_dir: str | Path = ".", source: str = "config")
     """Validate a config mapping; relative paths resolve against ``base_dir``."""
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: the top level must be a mapping, got {type(data).__name__}")
+    _no_sweep(data, source)
     if "runs" in data:
         raise ConfigError(f"{source}: this is a comparison config (it has 'runs:'); "
                           "run it with `hpf-pin compare`")
@@ -398,6 +401,11 @@ def _read_yaml(path: str | Path, overrides: Optional[dict]) -> tuple[Path, objec
     return path, data
 
 
+def read_config_data(path: str | Path, overrides: Optional[dict] = None) -> tuple[Path, object]:
+    """(path, the file's mapping with its ``extends:`` bases merged in and ``overrides`` applied)."""
+    return _read_yaml(path, overrides)
+
+
 def load_config(path: str | Path, overrides: Optional[dict] = None) -> ScenarioConfig:
     """Read and validate a YAML config file."""
     path, data = _read_yaml(path, overrides)
@@ -438,23 +446,25 @@ class ComparisonConfig(Strict):
         return self
 
 
-def parse_comparison(data: dict, base_dir: str | Path = ".", source: str = "config") -> ComparisonConfig:
-    """Validate a comparison mapping; a plain scenario becomes a comparison of one run."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: the top level must be a mapping, got {type(data).__name__}")
-    shared = {k: v for k, v in data.items() if k != "runs"}
-    if "runs" not in data:
-        scenario = parse_config(shared, base_dir, source)
-        run = RunSpec(name=_safe_name(scenario.name), observer=scenario.observer, controller=scenario.controller)
-        return ComparisonConfig(name=scenario.name, description=scenario.description, runs=[run],
-                                scenarios=[scenario.model_copy(update={"name": run.name})])
-    head = {"name": shared.get("name", "comparison"), "description": shared.get("description", ""),
+def _comparison_head(data: dict, source: str) -> ComparisonConfig:
+    head = {"name": data.get("name", "comparison"), "description": data.get("description", ""),
             "runs": data["runs"]}
     try:
-        cmp = ComparisonConfig.model_validate(head)
+        return ComparisonConfig.model_validate(head)
     except ValidationError as err:
         raise ConfigError(format_errors(err, source, ComparisonConfig)) from None
-    scenarios = []
+
+
+def run_mappings(data: dict, source: str = "config") -> list[tuple[str, dict]]:
+    """(run name, scenario mapping) of each run of a comparison mapping, not yet validated as a
+    scenario; a mapping without ``runs:`` is one run, named after its ``name``."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: the top level must be a mapping, got {type(data).__name__}")
+    shared = {k: v for k, v in data.items() if k not in ("runs", "sweep")}
+    if "runs" not in data:
+        return [(_safe_name(str(shared.get("name", "scenario"))), shared)]
+    cmp = _comparison_head(data, source)
+    out = []
     for i, run in enumerate(cmp.runs):
         merged = dict(shared)
         merged["name"] = run.name
@@ -466,7 +476,30 @@ def parse_comparison(data: dict, base_dir: str | Path = ".", source: str = "conf
                 merged[key] = value.model_dump()
             elif key not in shared:
                 raise ConfigError(f"{source}: runs.{i}.{key}: missing, and the shared scenario has no {key}")
-        scenarios.append(parse_config(merged, base_dir, source=f"{source} (run {run.name!r})"))
+        out.append((run.name, merged))
+    return out
+
+
+def _no_sweep(data, source: str) -> None:
+    if isinstance(data, dict) and "sweep" in data:
+        raise ConfigError(f"{source}: sweep: this is a study config; run it with `hpf-pin sweep` (or `hpf-pin tune`), "
+                          "or remove its sweep: section")
+
+
+def parse_comparison(data: dict, base_dir: str | Path = ".", source: str = "config") -> ComparisonConfig:
+    """Validate a comparison mapping; a plain scenario becomes a comparison of one run."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: the top level must be a mapping, got {type(data).__name__}")
+    _no_sweep(data, source)
+    shared = {k: v for k, v in data.items() if k != "runs"}
+    if "runs" not in data:
+        scenario = parse_config(shared, base_dir, source)
+        run = RunSpec(name=_safe_name(scenario.name), observer=scenario.observer, controller=scenario.controller)
+        return ComparisonConfig(name=scenario.name, description=scenario.description, runs=[run],
+                                scenarios=[scenario.model_copy(update={"name": run.name})])
+    cmp = _comparison_head(data, source)
+    scenarios = [parse_config(merged, base_dir, source=f"{source} (run {name!r})")
+                 for name, merged in run_mappings(data, source)]
     return cmp.model_copy(update={"scenarios": scenarios})
 
 

@@ -1,0 +1,156 @@
+"""Where the runs of ``compare``, ``sweep`` and ``tune`` execute: Dask distributed.
+
+With no scheduler address, an embedded ``LocalCluster`` of ``workers`` processes (one
+thread each) starts and stops with the :class:`Engine`. With ``scheduler``
+(``tcp://host:port``), the runs go to an existing Dask cluster, whose workers must have
+hpf_pin installed (the same version; see the README). A task is a function of this
+package and its arguments; it returns a plain result, and catches its own errors.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+from typing import Any, Callable, Iterable, Iterator, Optional
+
+from .errors import ConfigError
+
+__all__ = ["Engine", "default_workers", "check_scheduler_address"]
+
+_ADDRESS = re.compile(r"^(tcp|tls|inproc|ws|wss)://[^\s/]+(:\d{1,5})?$")
+CONNECT_TIMEOUT = 20.0  # [s] to reach a scheduler and see a worker
+
+
+def default_workers() -> int:
+    """The number of cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def check_scheduler_address(address: str) -> str:
+    """``tcp://host:port`` (a bare ``host:port`` gets ``tcp://``); ConfigError otherwise."""
+    text = address.strip()
+    if "://" not in text:
+        text = "tcp://" + text
+    if not _ADDRESS.match(text):
+        raise ConfigError(f"--scheduler: {address!r}: expected a Dask scheduler address such as tcp://10.0.0.5:8786")
+    return text
+
+
+def _hpf_pin_version() -> str:
+    """Run on each worker: the hpf_pin it imports."""
+    import hpf_pin
+
+    return hpf_pin.__version__
+
+
+class Engine:
+    """A Dask client on an embedded LocalCluster of ``workers`` processes, or on the cluster at ``scheduler``.
+
+    Use it as a context manager; :meth:`map_unordered` runs tasks and yields their results as they finish.
+    """
+
+    def __init__(self, workers: Optional[int] = None, scheduler: Optional[str] = None):
+        self.scheduler = check_scheduler_address(scheduler) if scheduler else None
+        self.requested = workers
+        self.cluster = None
+        self.client = None
+
+    # ----------------------------------------------------------- lifetime
+    def __enter__(self) -> "Engine":
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def start(self) -> None:
+        from distributed import Client, LocalCluster
+
+        quiet = logging.ERROR
+        for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny"):
+            logging.getLogger(name).setLevel(quiet)
+        if self.scheduler is None:
+            n = self.requested or default_workers()
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                        silence_logs=quiet)
+            self.client = Client(self.cluster, set_as_default=False)
+            return
+        try:
+            self.client = Client(self.scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError(f"--scheduler: {self.scheduler}: cannot reach a Dask scheduler there "
+                              f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}); start one with "
+                              "`dask scheduler` (see the README)") from None
+        try:
+            self.client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError):
+            self.close()
+            raise ConfigError(f"--scheduler: {self.scheduler}: the scheduler has no workers after "
+                              f"{CONNECT_TIMEOUT:g} s; start some with `dask worker {self.scheduler}`") from None
+        self._check_workers()
+
+    def _check_workers(self) -> None:
+        import hpf_pin
+
+        try:
+            found = self.client.run(_hpf_pin_version)
+        except Exception as exc:  # a worker without hpf_pin fails to unpickle the function
+            self.close()
+            raise ConfigError(f"--scheduler: {self.scheduler}: a worker cannot import hpf_pin ({type(exc).__name__}: "
+                              f"{exc}); install the package on every worker (see the README)") from None
+        other = {w: v for w, v in found.items() if v != hpf_pin.__version__}
+        if other:
+            w, v = next(iter(other.items()))
+            self.close()
+            raise ConfigError(f"--scheduler: {self.scheduler}: worker {w} has hpf_pin {v}, this one "
+                              f"{hpf_pin.__version__}; install the same version on every worker")
+
+    def close(self) -> None:
+        for thing in (self.client, self.cluster):
+            if thing is not None:
+                try:
+                    thing.close()
+                except Exception:  # noqa: BLE001  (closing after Ctrl-C may find it half gone)
+                    pass
+        self.client = self.cluster = None
+
+    # ----------------------------------------------------------- running
+    @property
+    def workers(self) -> int:
+        """Worker processes now connected."""
+        return len(self.client.scheduler_info(n_workers=-1).get("workers", {})) if self.client else 0
+
+    def describe(self) -> str:
+        where = self.scheduler or "an embedded LocalCluster"
+        return f"{self.workers} Dask workers on {where}"
+
+    def submit(self, fn: Callable, *args: Any):
+        """A future of ``fn(*args)`` (never cached: every call runs)."""
+        return self.client.submit(fn, *args, pure=False)
+
+    def as_completed(self, futures=()):
+        """Dask's as_completed on this engine's client (``add`` more futures to it as they are made)."""
+        from distributed import as_completed
+
+        return as_completed(list(futures), loop=self.client.loop)
+
+    def map_unordered(self, fn: Callable, items: Iterable, *args: Any) -> Iterator[tuple[int, Any]]:
+        """(index, ``fn(item, *args)``) of each item, as they finish. Leaving early (Ctrl-C, ``break``)
+        cancels what has not finished."""
+        from distributed import as_completed
+
+        futures = {}
+        for i, item in enumerate(items):
+            futures[self.submit(fn, item, *args)] = i
+        pending = set(futures)
+        try:
+            for fut in as_completed(list(futures), loop=self.client.loop):
+                pending.discard(fut)
+                yield futures[fut], fut.result()
+        finally:
+            if pending:
+                self.client.cancel(list(pending), force=True)

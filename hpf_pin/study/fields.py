@@ -1,0 +1,141 @@
+"""Dotted config paths: ``controller.K_fp``, ``plant.viscous.1``, ``controller.K_d.0.1``.
+
+A path names a value in a config mapping (the YAML as read, ``extends:`` merged). Its
+parts are mapping keys, or list indices (``0``, ``1``, ...) where the value there is a
+list. Setting a path creates the mappings it passes through that do not exist yet
+(``nominal.links.link1.mass_scale`` on a config with no ``nominal``); a list index
+must exist. Values on the command line are YAML (``--set controller.K_fp=50,100``,
+``--set plant.viscous=[5,3],[1,1]``).
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+from typing import Any
+
+import yaml
+
+from ..errors import ConfigError
+
+__all__ = ["split_path", "get_path", "set_path", "with_values", "parse_assignment", "parse_values"]
+
+_PART = re.compile(r"^[A-Za-z0-9_+-][A-Za-z0-9_.+-]*$")
+MAX_VALUES = 10_000  # values of one --set field
+
+
+def split_path(path: str, option: str = "--set") -> list[str]:
+    """The parts of a dotted path (ConfigError for an empty or malformed one)."""
+    if not isinstance(path, str) or not path.strip():
+        raise ConfigError(f"{option}: {path!r}: expected a dotted config path such as controller.K_fp")
+    parts = path.strip().split(".")
+    if any(not p or not _PART.match(p) for p in parts):
+        raise ConfigError(f"{option}: {path!r}: expected a dotted config path such as controller.K_fp or "
+                          "plant.viscous.1 (keys and list indices separated by single dots)")
+    if parts[0] in ("runs", "sweep", "extends", "base_dir"):
+        raise ConfigError(f"{option}: {path!r}: {parts[0]} cannot be swept; a field of the scenario applies to "
+                          "every run of it")
+    return parts
+
+
+def _index(node: list, part: str, path: str, option: str) -> int:
+    if not part.isdigit():
+        raise ConfigError(f"{option}: {path}: {part!r} indexes a list of {len(node)} values; expected 0 to "
+                          f"{len(node) - 1}")
+    i = int(part)
+    if i >= len(node):
+        raise ConfigError(f"{option}: {path}: index {i} is out of range: the list has {len(node)} values "
+                          f"(0 to {len(node) - 1})")
+    return i
+
+
+def get_path(data: Any, path: str, option: str = "--set") -> Any:
+    """The value at ``path`` (ConfigError when it is not there)."""
+    node = data
+    for k, part in enumerate(split_path(path, option)):
+        where = ".".join(split_path(path, option)[:k]) or "the config"
+        if isinstance(node, dict):
+            if part not in node:
+                raise ConfigError(f"{option}: {path}: {where} has no key {part!r}")
+            node = node[part]
+        elif isinstance(node, list):
+            node = node[_index(node, part, path, option)]
+        else:
+            raise ConfigError(f"{option}: {path}: {where} is {node!r}, not a mapping or a list")
+    return node
+
+
+def set_path(data: dict, path: str, value: Any, option: str = "--set") -> None:
+    """Set ``path`` in ``data`` to ``value`` in place (mappings on the way are created)."""
+    parts = split_path(path, option)
+    node = data
+    for k, part in enumerate(parts):
+        last = k == len(parts) - 1
+        where = ".".join(parts[:k]) or "the config"
+        if isinstance(node, dict):
+            if last:
+                node[part] = value
+                return
+            if node.get(part) is None:
+                if parts[k + 1].isdigit():
+                    raise ConfigError(f"{option}: {path}: {'.'.join(parts[:k + 1])} is not set, so it has no "
+                                      f"item {parts[k + 1]}; give it a list first")
+                node[part] = {}
+            node = node[part]
+        elif isinstance(node, list):
+            i = _index(node, part, path, option)
+            if last:
+                node[i] = value
+                return
+            node = node[i]
+        else:
+            what = "a scalar" if not isinstance(node, str) else "a string"
+            raise ConfigError(f"{option}: {path}: {where} is {what} ({node!r}), not a list or mapping with "
+                              f"{part!r}; give {where} as a list (or matrix) first")
+
+
+def with_values(data: dict, values: dict[str, Any], option: str = "--set") -> dict:
+    """A deep copy of ``data`` with each ``{path: value}`` set."""
+    out = copy.deepcopy(data)
+    for path, value in values.items():
+        set_path(out, path, value, option)
+    return out
+
+
+def parse_values(text: str, option: str, field: str) -> list:
+    """``V1,V2,...`` as YAML values (lists in brackets may hold commas)."""
+    try:
+        values = yaml.safe_load("[" + text + "]")
+    except yaml.YAMLError as exc:
+        why = str(getattr(exc, "problem", None) or exc).split("\n")[0]
+        raise ConfigError(f"{option}: {field}={text}: the values do not read as YAML ({why}); expected "
+                          "V1,V2,... such as 50,100 or [5,3],[1,1]") from None
+    if not isinstance(values, list) or not values or any(v is None for v in values):
+        raise ConfigError(f"{option}: {field}={text}: expected one or more comma-separated values, "
+                          "such as 50,100 (an empty grid runs nothing)")
+    values = [_number_text(v) for v in values]
+    if len(values) > MAX_VALUES:
+        raise ConfigError(f"{option}: {field}: {len(values)} values: at most {MAX_VALUES}")
+    return values
+
+
+def _number_text(v: Any) -> Any:
+    """A string YAML leaves as text but that reads as a number (``1e5``) becomes that number."""
+    if isinstance(v, str):
+        try:
+            return float(v)
+        except ValueError:
+            return v
+    return v
+
+
+def parse_assignment(text: str, option: str) -> tuple[str, str]:
+    """``FIELD=REST`` -> (FIELD, REST), the field checked as a path."""
+    if not isinstance(text, str) or "=" not in text:
+        raise ConfigError(f"{option}: {text!r}: expected FIELD=VALUES, such as controller.K_fp=50,100")
+    field, _, rest = text.partition("=")
+    field = field.strip()
+    split_path(field, option)
+    if not rest.strip():
+        raise ConfigError(f"{option}: {field}=: no value after '='")
+    return field, rest.strip()

@@ -1,0 +1,185 @@
+"""A study's report: ``summary.md`` (failures, best runs, each metric's spread per grid point)
+and ``figure.png`` (metrics against each swept or drawn field, with the spread over samples)."""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .table import read_rows
+
+__all__ = ["write_reports", "typed_rows", "SUMMARY_METRICS"]
+
+SUMMARY_METRICS = {  # column: (label, unit, scale)
+    "rms_force_error": ("RMS force error", "N", 1.0),
+    "rms_position_error": ("RMS position error", "mm", 1e3),
+    "objective": ("J", "-", 1.0),
+}
+BEST = 5  # runs listed as the best
+
+
+def _value(text: str):
+    if text == "":
+        return None
+    try:
+        x = float(text)
+    except ValueError:
+        return text
+    return int(x) if x.is_integer() and "." not in text and "e" not in text.lower() and "inf" not in text else x
+
+
+def typed_rows(path: Path) -> list[dict]:
+    """The rows of a results.csv with numbers as numbers and empty cells as None."""
+    _, rows = read_rows(path)
+    return [{k: _value(v) for k, v in r.items()} for r in rows]
+
+
+def _num(v) -> Optional[float]:
+    return float(v) if isinstance(v, (int, float)) and math.isfinite(float(v)) else None
+
+
+def _fmt(v, scale: float = 1.0) -> str:
+    x = _num(v)
+    return "-" if x is None else f"{x * scale:.4g}"
+
+
+def _point_key(row: dict, grid: Sequence[str]) -> tuple:
+    return tuple(str(row.get(f)) for f in grid)
+
+
+def summary_markdown(study, rows: list[dict]) -> str:
+    """summary.md of a study's rows."""
+    grid = list(study.grid)
+    lines = [f"# Study {study.name}", "", f"Config `{study.source}`; {study.size} runs planned "
+             f"({len(study.runs)} runs x {len(study.points())} grid points x {max(1, study.samples)} samples), "
+             f"{len(rows)} in the table; seed {study.seed}.", ""]
+    if study.grid:
+        lines += ["Grid: " + "; ".join(f"`{f}` in {study.grid[f]}" for f in grid), ""]
+    if study.sample:
+        lines += ["Draws per grid point: " + "; ".join(f"`{f}` ~ {d.text}" for f, d in study.sample.items()), ""]
+    lines += ["## Outcomes", "", "| run | ok | diverged | failed |", "|---|---|---|---|"]
+    for name, _ in study.runs:
+        mine = [r for r in rows if r.get("run") == name]
+        c = {s: sum(r.get("status") == s for r in mine) for s in ("ok", "diverged", "failed")}
+        lines.append(f"| {name} | {c['ok']} | {c['diverged']} | {c['failed']} |")
+    reasons = defaultdict(int)
+    for r in rows:
+        if r.get("status") in ("diverged", "failed"):
+            why = str(r.get("diverged") or r.get("error") or "")
+            reasons[(r.get("status"), why[:160])] += 1
+    if reasons:
+        lines += ["", "Reasons:", ""]
+        for (status, why), k in sorted(reasons.items(), key=lambda x: -x[1])[:10]:
+            lines.append(f"- {k} {status}: {why}")
+    ok = sorted((r for r in rows if _num(r.get("objective")) is not None), key=lambda r: r["objective"])
+    lines += ["", "## Best runs (lowest J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm)", ""]
+    cols = ["run"] + study.fields
+    lines += ["| " + " | ".join(cols + ["J", "RMS force err. [N]", "RMS pos. err. [mm]", "run_id"]) + " |",
+              "|" + "---|" * (len(cols) + 4)]
+    for r in ok[:BEST]:
+        vals = [str(r.get("run"))] + [_fmt(r.get(f)) if _num(r.get(f)) is not None else str(r.get(f))
+                                      for f in study.fields]
+        lines.append("| " + " | ".join(vals + [_fmt(r["objective"]), _fmt(r.get("rms_force_error")),
+                                              _fmt(r.get("rms_position_error"), 1e3), str(r.get("run_id"))]) + " |")
+    lines += ["", "## Spread per grid point", "",
+              "Over the samples of each grid point (runs that diverged or failed left out): median [min, max]. "
+              "Errors over the metrics window (t >= settle time; see metrics.json).", ""]
+    head = ["run"] + grid + ["runs ok"] + [f"{lab} [{u}]" for lab, u, _ in SUMMARY_METRICS.values()]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    groups = defaultdict(list)
+    for r in rows:
+        groups[(r.get("run"), _point_key(r, grid))].append(r)
+    for (name, key), rs in sorted(groups.items(), key=lambda x: (str(x[0][0]), x[0][1])):
+        cells = [str(name)] + list(key) + [f"{sum(r.get('status') == 'ok' for r in rs)}/{len(rs)}"]
+        for col, (_, _, scale) in SUMMARY_METRICS.items():
+            xs = [_num(r.get(col)) for r in rs if r.get("status") == "ok"]
+            xs = [x for x in xs if x is not None]
+            cells.append("-" if not xs else f"{np.median(xs) * scale:.4g} [{min(xs) * scale:.4g}, "
+                                            f"{max(xs) * scale:.4g}]")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(study, rows: list[dict], path: Path) -> Optional[Path]:
+    """figure.png: each summary metric (rows) against each field (columns), one colour per run; a grid
+    field shows the median over samples with its min-max band, a drawn field each run as a dot."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..runfolder import replacing
+
+    fields = study.fields
+    if not fields or not rows:
+        return None
+    metrics = list(SUMMARY_METRICS)
+    fig, axes = plt.subplots(len(metrics), len(fields), figsize=(4.2 * len(fields) + 1, 3.0 * len(metrics)),
+                             squeeze=False)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    markers = "os^Dvp*"
+    for j, f in enumerate(fields):
+        for i, col in enumerate(metrics):
+            ax = axes[i][j]
+            label, unit, scale = SUMMARY_METRICS[col]
+            for k, (name, _) in enumerate(study.runs):
+                c = colours[k % len(colours)]
+                pts = [(_num(r.get(f)), _num(r.get(col))) for r in rows
+                       if r.get("run") == name and r.get("status") == "ok"]
+                pts = [(x, y * scale) for x, y in pts if x is not None and y is not None]
+                if not pts:
+                    continue
+                if f in study.grid:
+                    by = defaultdict(list)
+                    for x, y in pts:
+                        by[x].append(y)
+                    xs = sorted(by)
+                    med = [float(np.median(by[x])) for x in xs]
+                    ax.plot(xs, med, marker=markers[k % len(markers)], color=c, lw=1.4, label=name)
+                    if any(len(by[x]) > 1 for x in xs):
+                        ax.fill_between(xs, [min(by[x]) for x in xs], [max(by[x]) for x in xs], color=c, alpha=0.18,
+                                        lw=0)
+                else:
+                    ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=12, color=c, alpha=0.7,
+                               marker=markers[k % len(markers)], label=name)
+                failed = [_num(r.get(f)) for r in rows if r.get("run") == name and r.get("status") != "ok"]
+                failed = [x for x in failed if x is not None]
+                if failed:
+                    ax.plot(failed, [0.0] * len(failed), "x", color=c, ms=7, mew=1.5,
+                            label=f"{name}: diverged/failed")
+            ax.set_xlabel(f)
+            ax.set_ylabel(f"{label} [{unit}]")
+            ax.grid(True, alpha=0.3)
+            positive = [ln for ln in ax.get_lines() if len(ln.get_ydata()) and min(ln.get_ydata()) > 0]
+            if col != "objective" and positive and len(positive) == len(ax.get_lines()):
+                ax.set_yscale("log")
+            if i == 0 and j == 0:
+                ax.legend(fontsize=7, loc="best")
+    fig.suptitle(f"{study.name}: metrics against the swept fields "
+                 f"({'median and min-max over samples' if study.sample and study.grid else 'one point per run'})",
+                 fontsize=10)
+    fig.tight_layout()
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return path
+
+
+def write_reports(study, table, out: Path) -> list[Path]:
+    """results.parquet, summary.md and figure.png of the table as it is; returns the files written."""
+    from ..runfolder import write_text
+
+    files = []
+    rows = typed_rows(table.path)
+    pq = table.write_parquet()
+    if pq is not None:
+        files.append(pq)
+    files.append(write_text(Path(out) / "summary.md", summary_markdown(study, rows)))
+    fig = figure(study, rows, Path(out) / "figure.png")
+    if fig is not None:
+        files.append(fig)
+    return files

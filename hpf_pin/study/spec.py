@@ -1,0 +1,255 @@
+"""A study: a config (one scenario, or a comparison's ``runs:``) crossed with a grid of
+field values and, at each grid point, N seeded Monte-Carlo draws.
+
+In YAML, a ``sweep:`` section says the same as the command line::
+
+    sweep:
+      set:                                   # a grid: every combination of these values
+        controller.K_fp: [50, 100]
+      sample:                                # N draws per grid point
+        nominal.links.link1.mass_scale: uniform(0.7, 1.3)
+      samples: 20
+      seed: 1
+
+``--set`` and ``--sample`` add fields to the YAML's, or replace the same field's;
+``--samples`` and ``--seed`` replace its numbers. Draw k of a field comes from
+``numpy.random.default_rng([seed, k, crc32(field)])``: the same at every grid point and
+for every run (common random numbers), and independent of the other fields drawn.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+from ..errors import ConfigError, HpfPinError
+from .distributions import Distribution, parse_distribution
+from .fields import get_path, parse_assignment, parse_values, split_path, with_values
+
+__all__ = ["Study", "RunTask", "load_study", "run_id", "MAX_RUNS"]
+
+MAX_RUNS = 1_000_000  # runs of one study
+MAX_SAMPLES = 100_000
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run of a study: its scenario mapping with the swept and drawn values set."""
+
+    run: str  # the comparison run's name (the method), or the scenario's
+    point: int  # grid point index
+    sample: Optional[int]  # draw index, None without --sample
+    values: dict  # {field: value} of the grid point and the draws
+    seed: Optional[int]  # the study's seed (with ``sample``, it reproduces the draws)
+    data: dict  # the scenario mapping
+    base_dir: str
+    run_id: str  # hash of the resolved config (of the mapping when it does not validate)
+    error: Optional[str] = None  # why the config is invalid (a draw out of range), else None
+
+    @property
+    def label(self) -> str:
+        """A folder name for the run's log."""
+        return f"{self.run}-{self.run_id}"
+
+
+@dataclass
+class Study:
+    """A validated study: its runs (name, mapping), grid and distributions."""
+
+    name: str
+    source: str
+    base_dir: Path
+    runs: list[tuple[str, dict]]
+    grid: dict[str, list] = field(default_factory=dict)  # field -> values
+    sample: dict[str, Distribution] = field(default_factory=dict)  # field -> distribution
+    samples: int = 0  # draws per grid point (0: no draws)
+    seed: int = 0
+
+    @property
+    def fields(self) -> list[str]:
+        """Every swept or drawn field, in column order."""
+        return list(self.grid) + [f for f in self.sample if f not in self.grid]
+
+    def points(self) -> list[dict]:
+        """The grid points, {field: value} (one empty point without a grid)."""
+        keys = list(self.grid)
+        return [dict(zip(keys, combo)) for combo in itertools.product(*(self.grid[k] for k in keys))]
+
+    def draws(self, k: int) -> dict:
+        """Draw k of every sampled field."""
+        return {f: d.draw(np.random.default_rng([self.seed, k, zlib.crc32(f.encode())]))
+                for f, d in self.sample.items()}
+
+    @property
+    def size(self) -> int:
+        return len(self.runs) * len(self.points()) * max(1, self.samples if self.sample else 1)
+
+    def tasks(self) -> list[RunTask]:
+        """Every run of the study, grid point by grid point (draws that do not validate carry ``error``)."""
+        from ..config import parse_config
+
+        out = []
+        draws = [self.draws(k) for k in range(self.samples)] if self.sample else [None]
+        for p, point in enumerate(self.points()):
+            for k, draw in enumerate(draws):
+                values = {**point, **(draw or {})}
+                for name, mapping in self.runs:
+                    data = with_values(mapping, values)
+                    error, rid = None, None
+                    try:
+                        rid = run_id(parse_config(data, self.base_dir, source=_where(self.source, name, values)))
+                    except HpfPinError as exc:
+                        error, rid = str(exc), _hash(data)
+                    out.append(RunTask(name, p, None if draw is None else k, values,
+                                       self.seed if draw is not None else None, data, str(self.base_dir), rid, error))
+        return out
+
+    def validate(self) -> None:
+        """Build every grid point of every run (draws at their distributions' centres): ConfigError for the
+        first bad field or value, before anything runs."""
+        from ..config import parse_config
+        from ..scenario import build_scenario
+
+        centre = {f: d.center() for f, d in self.sample.items()}
+        for point in self.points():
+            values = {**centre, **point}
+            for name, mapping in self.runs:
+                where = _where(self.source, name, values)
+                try:
+                    build_scenario(parse_config(with_values(mapping, values), self.base_dir, source=where))
+                except HpfPinError as exc:
+                    msg = str(exc)
+                    raise type(exc)(msg if msg.startswith(where) else f"{where}: {msg}") from None
+
+
+def _where(source: str, run: str, values: dict) -> str:
+    vals = ", ".join(f"{k}={_short(v)}" for k, v in values.items())
+    return f"{source} (run {run!r}{', ' + vals if vals else ''})"
+
+
+def _short(v: Any) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else json.dumps(v) if isinstance(v, (list, dict)) else str(v)
+
+
+def _hash(data: Any) -> str:
+    text = json.dumps(data, sort_keys=True, default=str, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def run_id(cfg) -> str:
+    """16 hex digits of the SHA-256 of a ScenarioConfig as validated (every default filled in, expressions
+    evaluated; its name, description and folder left out). ``auto`` gains are a function of the rest."""
+    return _hash(cfg.model_dump(mode="json", exclude={"name", "description", "base_dir"}))
+
+
+# ------------------------------------------------------------------ reading a study
+def _section(data: dict, source: str) -> dict:
+    sec = data.get("sweep")
+    if sec is None:
+        return {}
+    if not isinstance(sec, dict):
+        raise ConfigError(f"{source}: sweep: expected a mapping with set:, sample:, samples: and seed:, "
+                          f"got {type(sec).__name__}")
+    unknown = sorted(set(sec) - {"set", "sample", "samples", "seed"})
+    if unknown:
+        raise ConfigError(f"{source}: sweep.{unknown[0]}: unknown key; allowed: set, sample, samples, seed")
+    return sec
+
+
+def _count(value: Any, what: str, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ConfigError(f"{what}: {value!r}: expected a whole number from {lo} to {hi}")
+    return value
+
+
+def _grid(sec: dict, sets: Sequence[str], source: str) -> dict[str, list]:
+    grid: dict[str, list] = {}
+    yaml_set = sec.get("set") or {}
+    if not isinstance(yaml_set, dict):
+        raise ConfigError(f"{source}: sweep.set: expected a mapping of field: [values], got {type(yaml_set).__name__}")
+    for f, values in yaml_set.items():
+        split_path(str(f), f"{source}: sweep.set")
+        vals = values if isinstance(values, list) else [values]
+        if not vals:
+            raise ConfigError(f"{source}: sweep.set.{f}: an empty list of values (an empty grid runs nothing)")
+        grid[str(f)] = vals
+    for text in sets:
+        f, rest = parse_assignment(text, "--set")
+        grid[f] = parse_values(rest, "--set", f)
+    return grid
+
+
+def _distributions(sec: dict, samples: Sequence[str], source: str) -> dict[str, Distribution]:
+    out: dict[str, Distribution] = {}
+    yaml_sample = sec.get("sample") or {}
+    if not isinstance(yaml_sample, dict):
+        raise ConfigError(f"{source}: sweep.sample: expected a mapping of field: distribution, "
+                          f"got {type(yaml_sample).__name__}")
+    for f, text in yaml_sample.items():
+        split_path(str(f), f"{source}: sweep.sample")
+        out[str(f)] = parse_distribution(text, f"{source}: sweep.sample.{f}")
+    for text in samples:
+        f, rest = parse_assignment(text, "--sample")
+        out[f] = parse_distribution(rest, f"--sample {f}")
+    return out
+
+
+def load_study(path: str | Path, sets: Sequence[str] = (), samples: Sequence[str] = (), n: Optional[int] = None,
+               seed: Optional[int] = None, duration: Optional[float] = None, validate: bool = True) -> Study:
+    """Read a study from a YAML config and the command line's --set/--sample/--samples/--seed; every grid
+    point is validated (``validate``) before it returns."""
+    from ..config import read_config_data, run_mappings
+
+    overrides = {"simulation.duration": duration} if duration is not None else None
+    path, data = read_config_data(path, overrides)
+    source = str(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: the top level must be a mapping, got {type(data).__name__}")
+    sec = _section(data, source)
+    grid = _grid(sec, sets, source)
+    dists = _distributions(sec, samples, source)
+    both = sorted(set(grid) & set(dists))
+    if both:
+        raise ConfigError(f"--set/--sample: {both[0]}: both swept and sampled; give it one or the other")
+    count = n if n is not None else sec.get("samples", 10 if dists else 0)
+    count = _count(count, "--samples" if n is not None else f"{source}: sweep.samples", 1 if dists else 0,
+                   MAX_SAMPLES)
+    if n is not None and not dists:
+        raise ConfigError(f"--samples: {n}: nothing to sample; give --sample FIELD=DIST (or sweep.sample:)")
+    the_seed = _count(seed if seed is not None else sec.get("seed", 0),
+                      "--seed" if seed is not None else f"{source}: sweep.seed", 0, 2**63 - 1)
+    runs = run_mappings(data, source)
+    name = str(data.get("name", path.stem))
+    study = Study(name, source, path.resolve().parent, runs, grid, dists, count if dists else 0, the_seed)
+    if study.size > MAX_RUNS:
+        raise ConfigError(f"--set/--sample: {study.size:.3g} runs ({len(runs)} runs x {len(study.points())} grid "
+                          f"points x {max(1, study.samples)} samples): at most {MAX_RUNS:.0e}")
+    for f in study.fields:  # a field the config does not have is caught with its name by validate()
+        for _, mapping in runs:
+            _check_reachable(mapping, f)
+    if validate:
+        study.validate()
+    return study
+
+
+def _check_reachable(mapping: dict, f: str) -> None:
+    """A path into an existing list must index inside it (checked early, with the field's name)."""
+    parts = split_path(f)
+    node = mapping
+    for k, part in enumerate(parts):
+        if isinstance(node, dict):
+            if part not in node:
+                return  # created when set; the config's validation says whether it may be
+            node = node[part]
+        elif isinstance(node, list):
+            get_path(mapping, ".".join(parts[:k + 1]))
+            node = node[int(part)]
+        else:
+            return
