@@ -341,9 +341,15 @@ def _cmd_compare(args) -> int:
     names = ", ".join(c.name for c in cmp.scenarios)
     for msg in late:
         _say("warning", msg)
-    print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) with {args.workers} workers",
-          file=sys.stderr, flush=True)
-    entries = run_comparison(cmp, out, workers=args.workers)
+    engine = _engine(args)
+    if engine.scheduler is None and engine.requested is None:
+        from .engine import default_workers
+
+        engine.requested = min(len(cmp.scenarios), default_workers())
+    with engine:
+        print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) on {engine.describe()}",
+              file=sys.stderr, flush=True)
+        entries = run_comparison(cmp, out, engine=engine)
     print((out / "comparison.md").read_text())
     for e in entries:
         for msg in e.get("warnings") or []:
@@ -351,9 +357,8 @@ def _cmd_compare(args) -> int:
     print(f"wrote {out}/comparison.json, {out}/comparison.md, {out}/figure.png and {out}/<run>/log.npz")
     diverged = [e["name"] for e in entries if e.get("diverged")]
     interrupted = [e["name"] for e in entries if e.get("interrupted")]
-    if diverged:
-        _say("error", f"runs diverged: {', '.join(diverged)}")
-        return EXIT_FAILED
+    if diverged:  # an outcome of the comparison, in its table; the comparison itself completed
+        _say("warning", f"runs diverged: {', '.join(diverged)} (see comparison.md)")
     if interrupted:
         print(f"hpf-pin: interrupted: {', '.join(interrupted)}; their logs up to then are in {out}", file=sys.stderr)
         return _interrupted_status()

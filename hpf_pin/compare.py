@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional, Sequence
@@ -82,54 +83,61 @@ def run_measures(arrays: dict, K_minus: np.ndarray, settle_time: float, duration
 
 
 # ------------------------------------------------------------------ running
-def _run_one(cfg, out_dir: str) -> dict:
+def _run_one(cfg, out_dir: str, stop: Optional[str] = None) -> dict:
     """Worker: build, run and save one scenario; return its log and metrics (whose ``warnings``
     the caller reports: they are not raised as Python warnings here)."""
     import warnings
 
+    from .engine import stop_check
     from .errors import HpfPinWarning
+    from .hooks import StopCheck
     from .runfolder import write_run
     from .scenario import build_scenario
 
     sim = build_scenario(cfg)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", HpfPinWarning)
-        result = sim.run()
+        check = stop_check(stop)
+        result = sim.run(hooks=[StopCheck(check)] if check else ())
     metrics = write_run(Path(out_dir) / cfg.name, result, cfg, figure=False)
     return {"name": cfg.name, "arrays": result.arrays, "K_minus": result.K_minus, "metrics": metrics}
 
 
-def _run_all(cfgs, out: Path, workers: int, log) -> dict[str, dict]:
-    """The results of the runs, by name. On KeyboardInterrupt the runs not started are dropped and
-    the running ones (interrupted in their own processes, as Ctrl-C does) are collected."""
-    import multiprocessing
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+INTERRUPT_GRACE = 30.0  # [s] for the runs in flight to hand back their partial logs after Ctrl-C
 
+
+def _run_all(cfgs, out: Path, engine, log) -> dict[str, dict]:
+    """The results of the runs on ``engine`` (started), by name. As many runs are in flight as the engine
+    has workers, so none waits in a queue; on KeyboardInterrupt the runs not started are dropped, and the
+    running ones (interrupted in their own processes, as Ctrl-C does) are collected with their partial logs."""
     results: dict[str, dict] = {}
-    if workers <= 1 or len(cfgs) == 1:
-        for cfg in cfgs:
-            r = _run_one(cfg, str(out))
-            _collect(r, results, log)
-            if r["metrics"]["interrupted"]:
-                break  # Ctrl-C stops the comparison, not only the run
-        return results
-    ctx = multiprocessing.get_context("spawn")
-    pending, running = list(cfgs), {}
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        try:
-            while pending or running:
-                while pending and len(running) < workers:  # no run waits in a queue: Ctrl-C drops the rest
-                    cfg = pending.pop(0)
-                    running[pool.submit(_run_one, cfg, str(out))] = cfg.name
-                done, _ = wait(running, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    del running[fut]
-                    _collect(fut.result(), results, log)
-        except KeyboardInterrupt:
-            for fut in running:  # their processes had Ctrl-C too: they end soon, with their logs
-                if fut.exception() is None:
-                    _collect(fut.result(), results, log)
+    pending, running = list(cfgs), []
+    done = engine.as_completed()
+    try:
+        while pending or running:
+            while pending and len(running) < max(1, engine.workers):
+                fut = engine.submit(_run_one, pending.pop(0), str(out), engine.stop_name)
+                running.append(fut)
+                done.add(fut)
+            fut = next(done)
+            running.remove(fut)
+            _collect(fut.result(), results, log)
+    except KeyboardInterrupt:
+        engine.stop()
+        end = time.monotonic() + INTERRUPT_GRACE
+        while any(f.status == "pending" for f in running) and time.monotonic() < end:
+            time.sleep(0.05)
+        for fut in running:
+            if fut.status == "finished":
+                _collect(fut.result(), results, log)
+        engine.client.cancel(running, force=True)
     return results
+
+
+def _cores() -> int:
+    from .engine import default_workers
+
+    return default_workers()
 
 
 def _collect(r: dict, results: dict, log) -> None:
@@ -137,8 +145,9 @@ def _collect(r: dict, results: dict, log) -> None:
     print(f"hpf-pin: {r['name']}: {'interrupted' if r['metrics']['interrupted'] else 'done'}", file=log)
 
 
-def run_comparison(cmp, out: Path, workers: int = 2, log=None) -> list[dict]:
-    """Run every scenario of ``cmp`` (a process pool of ``workers``) and write the outputs.
+def run_comparison(cmp, out: Path, engine=None, log=None) -> list[dict]:
+    """Run every scenario of ``cmp`` on ``engine`` (a started :class:`~hpf_pin.engine.Engine`; default: an
+    embedded cluster with a worker per core) and write the outputs.
 
     Writes out/comparison.json, out/comparison.md, out/figure.png and out/<run>/log.npz
     (with metrics.json and config.yaml). Returns the comparison.json entries. After
@@ -148,7 +157,14 @@ def run_comparison(cmp, out: Path, workers: int = 2, log=None) -> list[dict]:
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    results = _run_all(cmp.scenarios, out, workers, sys.stderr if log is None else log)  # stderr as it is now
+    log = sys.stderr if log is None else log  # stderr as it is now
+    if engine is None:
+        from .engine import Engine
+
+        with Engine(workers=min(len(cmp.scenarios), _cores())) as own:
+            results = _run_all(cmp.scenarios, out, own, log)
+    else:
+        results = _run_all(cmp.scenarios, out, engine, log)
     cfgs = [cfg for cfg in cmp.scenarios if cfg.name in results]
     entries = []
     for cfg in cfgs:

@@ -9,14 +9,18 @@ package and its arguments; it returns a plain result, and catches its own errors
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import re
+import signal
+import threading
+import uuid
 from typing import Any, Callable, Iterable, Iterator, Optional
 
 from .errors import ConfigError
 
-__all__ = ["Engine", "default_workers", "check_scheduler_address"]
+__all__ = ["Engine", "default_workers", "check_scheduler_address", "stop_check"]
 
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ws|wss)://[^\s/]+(:\d{1,5})?$")
 CONNECT_TIMEOUT = 20.0  # [s] to reach a scheduler and see a worker
@@ -47,6 +51,33 @@ def _hpf_pin_version() -> str:
     return hpf_pin.__version__
 
 
+@contextlib.contextmanager
+def _workers_ignore_sigint() -> Iterator[None]:
+    """While the embedded cluster's worker processes start, SIGINT is ignored, which they inherit: a terminal's
+    Ctrl-C goes to the whole process group, and this process, not the workers, decides what it means."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def stop_check(name: Optional[str]):
+    """On a worker: a callable saying whether the engine named ``name`` asked its runs to stop (None: never)."""
+    if not name:
+        return None
+    try:
+        from distributed import Event, get_client
+
+        event = Event(name, client=get_client())
+    except (ImportError, ValueError):  # not inside a Dask task (a run called directly)
+        return None
+    return lambda: bool(event.is_set())
+
+
 class Engine:
     """A Dask client on an embedded LocalCluster of ``workers`` processes, or on the cluster at ``scheduler``.
 
@@ -58,6 +89,7 @@ class Engine:
         self.requested = workers
         self.cluster = None
         self.client = None
+        self.stop_name = f"hpf-pin-stop-{uuid.uuid4().hex}"  # the Dask Event a task's runs poll (stop())
 
     # ----------------------------------------------------------- lifetime
     def __enter__(self) -> "Engine":
@@ -75,8 +107,9 @@ class Engine:
             logging.getLogger(name).setLevel(quiet)
         if self.scheduler is None:
             n = self.requested or default_workers()
-            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                        silence_logs=quiet)
+            with _workers_ignore_sigint():  # Ctrl-C reaches the runs through stop(), not by killing the workers
+                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                            silence_logs=quiet)
             self.client = Client(self.cluster, set_as_default=False)
             return
         try:
@@ -108,6 +141,15 @@ class Engine:
             self.close()
             raise ConfigError(f"--scheduler: {self.scheduler}: worker {w} has hpf_pin {v}, this one "
                               f"{hpf_pin.__version__}; install the same version on every worker")
+
+    def stop(self) -> None:
+        """Ask every running task to end its run as Ctrl-C would (each keeps its log so far)."""
+        from distributed import Event
+
+        try:
+            Event(self.stop_name, client=self.client).set()
+        except Exception:  # noqa: BLE001  (the cluster already gone)
+            pass
 
     def close(self) -> None:
         for thing in (self.client, self.cluster):

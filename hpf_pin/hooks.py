@@ -127,6 +127,22 @@ class DivergenceGuard:
                                   f"t = {p.t + self.dt:.3f} s", p.t + self.dt, p.k + 1)
 
 
+class StopCheck:
+    """Ends the run as Ctrl-C does (KeyboardInterrupt: the log so far is kept) once ``should_stop()`` says so;
+    asked at most every ``interval`` seconds of wall time."""
+
+    def __init__(self, should_stop, interval: float = 0.25):
+        self.should_stop = should_stop
+        self.interval = interval  # [s]
+        self.next = time.monotonic() + interval
+
+    def __call__(self, p) -> None:
+        if p.k % 128 == 0 and time.monotonic() >= self.next:
+            self.next = time.monotonic() + self.interval
+            if self.should_stop():
+                raise KeyboardInterrupt
+
+
 class Progress:
     """A tqdm bar over the periods, refreshed every 200."""
 

@@ -65,7 +65,7 @@ def run_sweep(study: Study, out: Path, engine, resume: bool = False, keep_logs: 
     t0 = time.perf_counter()
     bar = progress_bar(len(todo), progress, study.name)
     try:
-        for _, row in engine.map_unordered(run_task, todo, logs):
+        for _, row in engine.map_unordered(run_task, todo, logs, engine.stop_name):
             if row.get("status") == "interrupted":
                 continue  # not a result: a resumed study runs it again
             table.append(row)
@@ -76,6 +76,7 @@ def run_sweep(study: Study, out: Path, engine, resume: bool = False, keep_logs: 
             bar.update(1)
     except KeyboardInterrupt:
         outcome.interrupted = True
+        engine.stop()  # the runs in flight end too (on a shared cluster they would run on)
     finally:
         bar.close()
         table.close()

@@ -34,7 +34,7 @@ def objective(row: dict) -> float:
     return J if math.isfinite(J) else math.inf
 
 
-def run_task(task, keep_logs: Optional[str] = None) -> dict:
+def run_task(task, keep_logs: Optional[str] = None, stop: Optional[str] = None) -> dict:
     """The table row of one RunTask (a plain dict). Never raises for the run's own reasons."""
     t0 = time.perf_counter()
     row = {"run": task.run, "point": task.point, "sample": task.sample, **task.values,
@@ -43,7 +43,7 @@ def run_task(task, keep_logs: Optional[str] = None) -> dict:
         row.update(status="failed", error=task.error, wall_time_s=time.perf_counter() - t0)
         return row
     try:
-        row.update(_run(task, keep_logs))
+        row.update(_run(task, keep_logs, stop))
     except HpfPinError as exc:
         row.update(status="failed", error=" ".join(str(exc).split()))
     except MemoryError:
@@ -55,10 +55,12 @@ def run_task(task, keep_logs: Optional[str] = None) -> dict:
     return row
 
 
-def _run(task, keep_logs: Optional[str]) -> dict:
+def _run(task, keep_logs: Optional[str], stop: Optional[str]) -> dict:
     from ..compare import run_measures
     from ..config import parse_config
+    from ..engine import stop_check
     from ..guards import check_run_size
+    from ..hooks import StopCheck
     from ..metrics import compute_metrics
     from ..scenario import build_scenario
 
@@ -67,7 +69,8 @@ def _run(task, keep_logs: Optional[str]) -> dict:
     check_run_size([(int(round(sim.duration / sim.dt)), sim.plant.robot.n, sim.env.m, sim.env.s)])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", HpfPinWarning)
-        result = sim.run()
+        check = stop_check(stop)
+        result = sim.run(hooks=[StopCheck(check)] if check else ())
     if result.interrupted:
         return {"status": "interrupted"}
     metrics = compute_metrics(result)
