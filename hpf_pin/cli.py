@@ -50,17 +50,21 @@ def _fmt(x) -> str:
 
 
 def _print_metrics(metrics: dict, stream=None) -> None:
-    from .metrics import METRIC_UNITS
+    from .metrics import METRIC_UNITS, window_label
 
     stream = sys.stdout if stream is None else stream
     rows = [(k, METRIC_UNITS[k], metrics[k], metrics[k + "_full"]) for k in METRIC_UNITS]
     w = max(len(r[0]) for r in rows)
-    print(f"{'metric':<{w}}  {'unit':<6} {'t >= settle':>12} {'full run':>12}", file=stream)
+    window = window_label(metrics)
+    cw = max(12, len(window))
+    print(f"{'metric':<{w}}  {'unit':<6} {window:>{cw}} {'full run':>12}", file=stream)
     for name, unit, a, b in rows:
-        print(f"{name:<{w}}  {unit:<6} {_fmt(a)} {_fmt(b)}", file=stream)
+        print(f"{name:<{w}}  {unit:<6} {_fmt(a):>{cw}} {_fmt(b)}", file=stream)
     extra = ""
     if metrics.get("contact_time") is not None:
         extra += f", contact at {metrics['contact_time']:.3f} s"
+    if metrics.get("settle_from") == "contact" and metrics.get("window_start") is not None:
+        extra += f", window from t = {metrics['window_start']:.3f} s"
     if metrics.get("max_torque_ratio") is not None:
         extra += f", max |tau|/limit {metrics['max_torque_ratio']:.2f}"
     print(f"steps {metrics['steps']}, wall time {metrics['wall_time_s']:.2f} s{extra}", file=stream)

@@ -96,7 +96,8 @@ def _run_one(cfg, out_dir: str) -> dict:
         warnings.simplefilter("ignore", HpfPinWarning)
         result = sim.run()
     metrics = write_run(Path(out_dir) / cfg.name, result, cfg, figure=False)
-    return {"name": cfg.name, "arrays": result.arrays, "K_minus": result.K_minus, "metrics": metrics}
+    return {"name": cfg.name, "arrays": result.arrays, "K_minus": result.K_minus, "metrics": metrics,
+            "joint_names": list(result.joint_names)}
 
 
 def _run_all(cfgs, out: Path, workers: int, log) -> dict[str, dict]:
@@ -167,7 +168,8 @@ def run_comparison(cmp, out: Path, workers: int = 2, log=None) -> list[dict]:
     runs = [(cfg.name, results[cfg.name]["arrays"]) for cfg in cfgs if len(results[cfg.name]["arrays"]["t"]) > 1]
     if runs:
         with replacing(out / "figure.png") as tmp:
-            plot_runs(runs, results[cfgs[0].name]["K_minus"], tmp, cfgs[0].robot.task_axes, title=cmp.name)
+            plot_runs(runs, results[cfgs[0].name]["K_minus"], tmp, cfgs[0].robot.task_axes, title=cmp.name,
+                      joint_names=results[cfgs[0].name].get("joint_names"))
     if len(cfgs) < len(cmp.scenarios):
         raise KeyboardInterrupt  # what was not run stays not run; what ran is written
     return entries
@@ -349,6 +351,21 @@ def _cell(e: dict, key, scale: float) -> str:
     return _fmt(v, "", scale, 4)
 
 
+def _error_window(entries: Sequence[dict], settle_time: float) -> str:
+    """Where the error metrics' window opens, in words (each entry's ``settle_from`` and ``window_start`` [s])."""
+    from .metrics import window_label
+
+    if not entries or all(e.get("settle_from", "start") != "contact" for e in entries):
+        return f"t >= {settle_time:g} s"
+    labels = {window_label(e) for e in entries}
+    starts = [e.get("window_start") for e in entries]
+    if len(labels) == 1 and all(w is not None for w in starts) and max(starts) - min(starts) < 5e-4:
+        return f"{labels.pop()}, t >= {starts[0]:.3f} s"
+    each = "; ".join(f"{e['name']}: {window_label(e)}" + (", no contact" if w is None else f", t >= {w:.3f} s")
+                     for e, w in zip(entries, starts))
+    return f"each run's window ({each})"
+
+
 def markdown(cmp, entries: Sequence[dict], claims: Sequence[Claim]) -> str:
     """comparison.md: the table, the definitions and the claims."""
     lines = [f"# {cmp.name}", ""]
@@ -373,8 +390,8 @@ def markdown(cmp, entries: Sequence[dict], claims: Sequence[Claim]) -> str:
     A_F = entries[0]["force_amplitude"] if entries else float("nan")
     lines += [
         "",
-        f"Errors are over t >= {ss:g} s (RMS and max of the Euclidean norm at each instant; the position "
-        "error is K- (X - X_d)); velocity and position estimation errors are ||v - v^|| and ||q - q^||. "
+        f"Errors are over {_error_window(entries, ss)} (RMS and max of the Euclidean norm at each instant; "
+        "the position error is K- (X - X_d)); velocity and position estimation errors are ||v - v^|| and ||q - q^||. "
         f"Force settling: the first time after which ||F - F_d|| stays within {100 * SETTLING_BAND:g} % of "
         f"max ||F_d|| = {_fmt(A_F, 'N')} (the peak desired force over the run); \"never\" = outside the band "
         "at the end. "

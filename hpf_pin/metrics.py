@@ -1,7 +1,8 @@
 """Error measures of a run over a time window.
 
-Each measure is computed over t >= settle_time and, with the suffix ``_full``, over the
-whole run. Vector errors are reduced with the Euclidean norm at each instant; the
+Each measure is computed over t >= settle_time (t >= contact + settle_time with
+``settle_from: contact``; ``window_start`` [s] says where it opened) and, with the suffix
+``_full``, over the whole run. Vector errors are reduced with the Euclidean norm at each instant; the
 position error is taken in the position-controlled subspace, K- (X - X_d) (its position
 rows; a pose task adds ``rms_orientation_error`` [rad] for the rotation rows).
 """
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["compute_metrics", "METRIC_UNITS"]
+__all__ = ["compute_metrics", "METRIC_UNITS", "window_label"]
 
 METRIC_UNITS = {
     "rms_force_error": "N",
@@ -63,6 +64,18 @@ def contact_time(arrays: dict):
     return float(arrays["t"][hit[0]]) if hit.size else None
 
 
+def _num(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def window_label(metrics: dict) -> str:
+    """The metrics window of a metrics mapping as text: "t >= 2 s" or "t >= contact + 2 s"."""
+    ss = _num(float(metrics.get("settle_time", 0.0)))
+    if metrics.get("settle_from", "start") == "contact":
+        return f"t >= contact + {ss} s"
+    return f"t >= {ss} s"
+
+
 def compute_metrics(result) -> dict:
     """The metrics.json mapping of a SimulationResult."""
     e = error_signals(result.arrays, result.K_minus)
@@ -82,6 +95,7 @@ def compute_metrics(result) -> dict:
         if "orientation" in e:
             out["rms_orientation_error" + suffix] = _rms(e["orientation"][mask])  # [rad]
     out["settle_time"] = result.settle_time
+    out["settle_from"] = getattr(result, "settle_from", "start")
     out["window_start"] = float(start) if np.isfinite(start) else None  # [s]
     out["contact_time"] = t_contact  # [s]
     lim = getattr(result, "effort_limit", None)

@@ -1,21 +1,38 @@
-"""The paper's figure panels (a) to (h) for one or several runs (matplotlib, Agg)."""
+"""The paper's figure panels (a) to (h) for one or several runs (matplotlib, Agg).
+
+One run: each task axis or joint has its own colour; its desired curve is a darker shade of
+that colour, dashed, drawn on top. Several runs: each run has one colour in every panel (the
+run legend is at the top of the figure), runs are drawn with decreasing line width so the
+earlier ones show around the later ones, and the axes or joints of a panel differ by line style.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
-__all__ = ["plot_runs", "position_axes"]
+__all__ = ["build_figure", "plot_runs", "position_axes", "joint_labels"]
 
 _AXES = ("x", "y", "z")
+_LINESTYLES = ("-", "--", ":", "-.")  # per axis or joint when several runs share a panel
+_DESIRED_DASHES = ((0, (6, 3)), (0, (2, 2)), (0, (7, 2, 1, 2)), (0, (1, 1)), (0, (4, 1, 1, 1, 1, 1)))
+_DESIRED_ZORDER = 20  # above every actual curve
+MM = 1e3  # position errors are drawn in mm
 
 
 def position_axes(K_minus: np.ndarray, task_axes: Sequence[str] | None = None) -> list[tuple[int, str]]:
     """Task axes in the position-controlled subspace (non-zero diagonal of K-)."""
     names = list(task_axes) if task_axes is not None else list(_AXES[: len(K_minus)])
     return [(i, names[i] if i < len(names) else str(i)) for i in range(len(K_minus)) if K_minus[i, i] > 1e-6]
+
+
+def joint_labels(n: int, joint_names: Optional[Sequence[str]] = None) -> list[str]:
+    """The names of the n joints; "joint k" (k from 1) when the names are not known or do not fit."""
+    if joint_names is not None and len(joint_names) == n and all(str(nm) for nm in joint_names):
+        return [str(nm) for nm in joint_names]
+    return [f"joint {j + 1}" for j in range(n)]
 
 
 def _joint_groups(n: int) -> list[list[int]]:
@@ -25,65 +42,131 @@ def _joint_groups(n: int) -> list[list[int]]:
     return [list(range(half)), list(range(half, n))]
 
 
-def plot_runs(runs: Sequence[tuple[str, dict]], K_minus: np.ndarray, path: str | Path,
-              task_axes: Sequence[str] | None = None, title: str = "") -> Path:
-    """Write the 4 x 2 figure for ``runs`` = [(label, arrays), ...] to ``path`` (PNG)."""
-    import matplotlib
+def _darker(color, factor: float = 0.55):
+    from matplotlib.colors import to_rgb
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    return tuple(factor * c for c in to_rgb(color))
 
-    fig, ax = plt.subplots(4, 2, figsize=(11, 12), sharex=True)
-    ax = ax.ravel()
+
+class _Styler:
+    """Line styles: by component (axis or joint) for one run, by run for several."""
+
+    def __init__(self, n_runs: int):
+        self.n_runs = n_runs
+
+    def actual(self, run: int, comp: int) -> dict:
+        if self.n_runs == 1:
+            return dict(color=f"C{comp % 10}", ls="-", lw=1.3, alpha=0.9, zorder=2)
+        lw = 2.4 - 1.5 * run / max(self.n_runs - 1, 1)  # 2.4 down to 0.9: the first runs show around the last
+        return dict(color=f"C{run % 10}", ls=_LINESTYLES[comp % len(_LINESTYLES)], lw=lw, alpha=0.8,
+                    zorder=2 + run)
+
+    def desired(self, comp: int) -> dict:
+        color = _darker(f"C{comp % 10}") if self.n_runs == 1 else ("black", "dimgray", "saddlebrown")[comp % 3]
+        return dict(color=color, ls=_DESIRED_DASHES[comp % len(_DESIRED_DASHES)], lw=1.4, alpha=1.0,
+                    zorder=_DESIRED_ZORDER + comp)
+
+    def key(self, comp: int) -> dict:
+        """A legend entry for component ``comp`` (several runs: black, in its line style)."""
+        if self.n_runs == 1:
+            return self.actual(0, comp)
+        return dict(color="black", ls=_LINESTYLES[comp % len(_LINESTYLES)], lw=1.2)
+
+
+def build_figure(runs: Sequence[tuple[str, dict]], K_minus: np.ndarray, task_axes: Sequence[str] | None = None,
+                 title: str = "", joint_names: Optional[Sequence[str]] = None):
+    """The 4 x 2 matplotlib Figure for ``runs`` = [(label, arrays), ...] (not saved).
+
+    Units: t [s]; X [m]; position error K- (X - X_d) [mm]; F [N]; q - q^ [rad]; v - v^ [rad/s].
+    ``joint_names`` name the columns of q in titles and legends (default "joint 1", ...).
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    fig = Figure(figsize=(11, 12.5))
+    ax = fig.subplots(4, 2, sharex=True).ravel()
     pos = position_axes(K_minus, task_axes)
     first = runs[0][1]
     n = first["q"].shape[1]
+    s = first["F"].shape[1]
+    names = joint_labels(n, joint_names)
     groups = _joint_groups(n)
+    st = _Styler(len(runs))
+    f_names = ["F"] if s == 1 else [f"F{j + 1}" for j in range(s)]
+    many = len(runs) > 1
+
+    def lbl(run_label: str, comp: str) -> str:
+        return f"{run_label}: {comp}" if many else comp
+
     for k, (label, a) in enumerate(runs):
         t = a["t"]
-        style = dict(lw=1.0, zorder=2 + len(runs) - k)  # the first run on top
         q_tilde = a["q_tilde"] if "q_tilde" in a else a["q"] - a["q_hat"]  # q (-) q^ [rad]
-        for i, name in pos:
-            ax[0].plot(t, a["X"][:, i], label=f"{label}: {name}" if len(pos) > 1 else label, **style)
-            ax[2].plot(t, a["X"][:, i] - a["X_d"][:, i], label=f"{label}: {name}" if len(pos) > 1 else label, **style)
-        for j in range(a["F"].shape[1]):
-            ax[1].plot(t, a["F"][:, j], label=label, **style)
-            ax[3].plot(t, a["F"][:, j] - a["F_d"][:, j], label=label, **style)
+        for c, (i, name) in enumerate(pos):
+            ax[0].plot(t, a["X"][:, i], label=lbl(label, name), **st.actual(k, c))
+            ax[2].plot(t, MM * (a["X"][:, i] - a["X_d"][:, i]), label=lbl(label, name), **st.actual(k, c))
+        for j in range(s):
+            ax[1].plot(t, a["F"][:, j], label=lbl(label, f_names[j]), **st.actual(k, j))
+            ax[3].plot(t, a["F"][:, j] - a["F_d"][:, j], label=lbl(label, f_names[j]), **st.actual(k, j))
         for p, grp in enumerate(groups):
-            for j in grp:
-                jl = f"{label}: joint {j + 1}" if len(grp) > 1 else label
-                ax[4 + p].plot(t, q_tilde[:, j], label=jl, **style)
-                ax[6 + p].plot(t, a["v"][:, j] - a["v_hat"][:, j], label=jl, **style)
+            for c, j in enumerate(grp):
+                ax[4 + p].plot(t, q_tilde[:, j], label=lbl(label, names[j]), **st.actual(k, c))
+                ax[6 + p].plot(t, a["v"][:, j] - a["v_hat"][:, j], label=lbl(label, names[j]), **st.actual(k, c))
     t0 = first["t"]
-    for i, name in pos:
-        ax[0].plot(t0, first["X_d"][:, i], "k--", lw=1.0, label=f"desired {name}")
-    for j in range(first["F"].shape[1]):
-        ax[1].plot(t0, first["F_d"][:, j], "k--", lw=1.0, label="desired")
+    for c, (i, name) in enumerate(pos):
+        ax[0].plot(t0, first["X_d"][:, i], label=f"desired {name}", **st.desired(c))
+    for j in range(s):
+        ax[1].plot(t0, first["F_d"][:, j], label=f"desired {f_names[j]}", **st.desired(j))
+
     pos_name = ", ".join(nm for _, nm in pos) or "-"
-    jn = [", ".join(str(j + 1) for j in g) for g in groups]
+    jn = [", ".join(names[j] for j in g) or "-" for g in groups]
     titles = [
         f"(a) position tracking ({pos_name}) [m]", "(b) force tracking [N]",
-        f"(c) position error ({pos_name}) [m]", "(d) force error [N]",
-        f"(e) position estimation error, joint {jn[0]} [rad]", f"(f) position estimation error, joint {jn[1]} [rad]",
-        f"(g) velocity estimation error, joint {jn[0]} [rad/s]",
-        f"(h) velocity estimation error, joint {jn[1]} [rad/s]",
+        f"(c) position error ({pos_name}) [mm]", "(d) force error [N]",
+        f"(e) position estimation error, {jn[0]} [rad]", f"(f) position estimation error, {jn[1]} [rad]",
+        f"(g) velocity estimation error, {jn[0]} [rad/s]", f"(h) velocity estimation error, {jn[1]} [rad/s]",
     ]
-    for a_, ttl in zip(ax, titles):
+    ylabels = ["X [m]", "F [N]", "X - X_d [mm]", "F - F_d [N]",
+               "q - q^ [rad]", "q - q^ [rad]", "v - v^ [rad/s]", "v - v^ [rad/s]"]
+    comps = [[nm for _, nm in pos], f_names, [nm for _, nm in pos], f_names,
+             [names[j] for j in groups[0]], [names[j] for j in groups[1]],
+             [names[j] for j in groups[0]], [names[j] for j in groups[1]]]
+    for p, (a_, ttl, yl) in enumerate(zip(ax, titles, ylabels)):
         a_.set_title(ttl, fontsize=9)
+        a_.set_xlabel("t [s]", fontsize=8)
+        a_.set_ylabel(yl, fontsize=8)
         a_.grid(True, alpha=0.3)
-        a_.tick_params(labelsize=8)
-    for a_ in ax[6:]:
-        a_.set_xlabel("t [s]")
-    ax[0].legend(fontsize=7, loc="best")
-    ax[1].legend(fontsize=7, loc="best")
-    if len(runs) > 1 or n > 2:
-        for a_ in ax[2:]:
-            a_.legend(fontsize=6, loc="best")
-    if title:
-        fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
+        a_.tick_params(labelsize=8, labelbottom=True)
+        desired = [h for h in a_.get_lines() if h.get_label().startswith("desired")]
+        if many:  # the components in black by line style; the runs' colours are in the figure legend
+            handles = [Line2D([], [], label=nm, **st.key(c)) for c, nm in enumerate(comps[p])]
+            handles = handles if len(handles) > 1 else []
+        else:
+            handles = [h for h in a_.get_lines() if not h.get_label().startswith(("_", "desired"))]
+            if len(handles) < 2 and not desired:
+                handles = []
+        handles += desired
+        if handles:
+            a_.legend(handles=handles, fontsize=7, loc="best")
+    top = 0.985
+    if many:
+        run_keys = [Line2D([], [], label=label, **{k: v for k, v in st.actual(r, 0).items() if k != "zorder"})
+                    for r, (label, _) in enumerate(runs)]
+        fig.legend(handles=run_keys, loc="upper center", ncol=min(len(runs), 4), fontsize=8, frameon=False,
+                   bbox_to_anchor=(0.5, 0.975))
+        top = 0.975 - 0.018 * ((len(runs) + 3) // 4)
+    heading = title if many or not runs[0][0] else f"{title} ({runs[0][0]})" if title else runs[0][0]
+    if heading:
+        fig.suptitle(heading, fontsize=11, y=0.995)
+    fig.tight_layout(rect=(0, 0, 1, top))
+    return fig
+
+
+def plot_runs(runs: Sequence[tuple[str, dict]], K_minus: np.ndarray, path: str | Path,
+              task_axes: Sequence[str] | None = None, title: str = "",
+              joint_names: Optional[Sequence[str]] = None) -> Path:
+    """Write the 4 x 2 figure of :func:`build_figure` for ``runs`` = [(label, arrays), ...] to ``path`` (PNG)."""
+    fig = build_figure(runs, K_minus, task_axes, title, joint_names)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=110, format="png")
     return path

@@ -112,7 +112,8 @@ def _save_figure(path: Path, result, cfg) -> None:
 
     label = f"{cfg.observer.type.upper()} + {cfg.controller.type.upper()}"
     with replacing(path) as tmp:
-        plot_runs([(label, result.arrays)], result.K_minus, tmp, cfg.robot.task_axes, title=cfg.name)
+        plot_runs([(label, result.arrays)], result.K_minus, tmp, cfg.robot.task_axes, title=cfg.name,
+                  joint_names=getattr(result, "joint_names", None))
 
 
 def write_run(out: str | Path, result, cfg, figure: bool = True, csv: bool = False) -> dict:

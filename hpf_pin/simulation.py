@@ -88,6 +88,7 @@ class SimulationResult:
     settle_from: str = "start"  # "contact": the metrics window opens settle_time after contact
     effort_limit: Optional[np.ndarray] = None  # [N m] per joint
     warnings: list = field(default_factory=list)  # messages raised once during the run
+    joint_names: list = field(default_factory=list)  # the actuated joints, in the order of q's columns
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.arrays[key]
@@ -255,4 +256,4 @@ class Simulation:
             warnings.warn(msg, HpfPinWarning, stacklevel=2)
         return SimulationResult(self.name, rec.arrays(k), self.env.K_minus, self.settle_time, self.dt, k, wall,
                                 diverged, tm, interrupted, self.settle_from, self.effort_limit.copy(),
-                                list(rec.warnings))
+                                list(rec.warnings), list(self.plant.robot.joint_names))
