@@ -42,6 +42,14 @@ def _joint_groups(n: int) -> list[list[int]]:
     return [list(range(half)), list(range(half, n))]
 
 
+def _group_title(names: Sequence[str]) -> str:
+    """The joints of a panel for its title: all their names, or the first and last when they would not fit."""
+    joined = ", ".join(names)
+    if len(names) > 2 and len(joined) > 40:
+        return f"{names[0]} to {names[-1]}"
+    return joined or "-"
+
+
 def _darker(color, factor: float = 0.55):
     from matplotlib.colors import to_rgb
 
@@ -118,7 +126,7 @@ def build_figure(runs: Sequence[tuple[str, dict]], K_minus: np.ndarray, task_axe
         ax[1].plot(t0, first["F_d"][:, j], label=f"desired {f_names[j]}", **st.desired(j))
 
     pos_name = ", ".join(nm for _, nm in pos) or "-"
-    jn = [", ".join(names[j] for j in g) or "-" for g in groups]
+    jn = [_group_title([names[j] for j in g]) for g in groups]
     titles = [
         f"(a) position tracking ({pos_name}) [m]", "(b) force tracking [N]",
         f"(c) position error ({pos_name}) [mm]", "(d) force error [N]",
