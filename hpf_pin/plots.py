@@ -45,7 +45,7 @@ def _joint_groups(n: int) -> list[list[int]]:
 def _group_title(names: Sequence[str]) -> str:
     """The joints of a panel for its title: all their names, or the first and last when they would not fit."""
     joined = ", ".join(names)
-    if len(names) > 2 and len(joined) > 40:
+    if len(names) > 2 and len(joined) > 30:
         return f"{names[0]} to {names[-1]}"
     return joined or "-"
 

@@ -115,7 +115,7 @@ def test_joint_names_in_titles_and_legends(panda_run):
         assert not re.search(r"joint \d", ax.get_title())
     assert set(names) <= shown
     assert names[0] in fig.axes[4].get_title() and names[-1] in fig.axes[5].get_title()
-    assert max(len(ax.get_title()) for ax in fig.axes) < 80  # long names do not run off the panel
+    assert max(len(ax.get_title()) for ax in fig.axes) < 72  # long names do not run off the panel
 
 
 def test_joint_fallback_only_without_names():
