@@ -19,6 +19,19 @@ SUMMARY_METRICS = {  # column: (label, unit, scale)
     "rms_position_error": ("RMS position error", "mm", 1e3),
     "objective": ("J", "-", 1.0),
 }
+_FULL = {"rms_force_error": "rms_force_error_full", "rms_position_error": "rms_position_error_full"}
+
+
+def summary_metrics(rows: list[dict]) -> dict:
+    """SUMMARY_METRICS over the metrics window, or over the whole run (``_full``) where no run has a window
+    (runs shorter than their settle time)."""
+    out = {}
+    for col, (label, unit, scale) in SUMMARY_METRICS.items():
+        if col in _FULL and not any(_num(r.get(col)) is not None for r in rows):
+            out[_FULL[col]] = (label + ", whole run", unit, scale)
+        else:
+            out[col] = (label, unit, scale)
+    return out
 BEST = 5  # runs listed as the best
 
 
@@ -78,24 +91,27 @@ def summary_markdown(study, rows: list[dict]) -> str:
     ok = sorted((r for r in rows if _num(r.get("objective")) is not None), key=lambda r: r["objective"])
     lines += ["", "## Best runs (lowest J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm)", ""]
     cols = ["run"] + study.fields
-    lines += ["| " + " | ".join(cols + ["J", "RMS force err. [N]", "RMS pos. err. [mm]", "run_id"]) + " |",
+    fcol, xcol = (c for c in summary_metrics(rows) if c != "objective")
+    lines += ["| " + " | ".join(cols + ["J", f"{fcol} [N]", f"{xcol} [mm]", "run_id"]) + " |",
               "|" + "---|" * (len(cols) + 4)]
     for r in ok[:BEST]:
         vals = [str(r.get("run"))] + [_fmt(r.get(f)) if _num(r.get(f)) is not None else str(r.get(f))
                                       for f in study.fields]
-        lines.append("| " + " | ".join(vals + [_fmt(r["objective"]), _fmt(r.get("rms_force_error")),
-                                              _fmt(r.get("rms_position_error"), 1e3), str(r.get("run_id"))]) + " |")
+        lines.append("| " + " | ".join(vals + [_fmt(r["objective"]), _fmt(r.get(fcol)),
+                                              _fmt(r.get(xcol), 1e3), str(r.get("run_id"))]) + " |")
     lines += ["", "## Spread per grid point", "",
               "Over the samples of each grid point (runs that diverged or failed left out): median [min, max]. "
-              "Errors over the metrics window (t >= settle time; see metrics.json).", ""]
-    head = ["run"] + grid + ["runs ok"] + [f"{lab} [{u}]" for lab, u, _ in SUMMARY_METRICS.values()]
+              "Errors over each run's metrics window (see its metrics.json: t >= settle_time, from the start or "
+              "from contact), or over the whole run where it says so (no run reached its window).", ""]
+    shown = summary_metrics(rows)
+    head = ["run"] + grid + ["runs ok"] + [f"{lab} [{u}]" for lab, u, _ in shown.values()]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     groups = defaultdict(list)
     for r in rows:
         groups[(r.get("run"), _point_key(r, grid))].append(r)
     for (name, key), rs in sorted(groups.items(), key=lambda x: (str(x[0][0]), x[0][1])):
         cells = [str(name)] + list(key) + [f"{sum(r.get('status') == 'ok' for r in rs)}/{len(rs)}"]
-        for col, (_, _, scale) in SUMMARY_METRICS.items():
+        for col, (_, _, scale) in shown.items():
             xs = [_num(r.get(col)) for r in rs if r.get("status") == "ok"]
             xs = [x for x in xs if x is not None]
             cells.append("-" if not xs else f"{np.median(xs) * scale:.4g} [{min(xs) * scale:.4g}, "
@@ -117,7 +133,8 @@ def figure(study, rows: list[dict], path: Path) -> Optional[Path]:
     fields = study.fields
     if not fields or not rows:
         return None
-    metrics = list(SUMMARY_METRICS)
+    shown = summary_metrics(rows)
+    metrics = list(shown)
     fig, axes = plt.subplots(len(metrics), len(fields), figsize=(4.2 * len(fields) + 1, 3.0 * len(metrics)),
                              squeeze=False)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -125,7 +142,7 @@ def figure(study, rows: list[dict], path: Path) -> Optional[Path]:
     for j, f in enumerate(fields):
         for i, col in enumerate(metrics):
             ax = axes[i][j]
-            label, unit, scale = SUMMARY_METRICS[col]
+            label, unit, scale = shown[col]
             for k, (name, _) in enumerate(study.runs):
                 c = colours[k % len(colours)]
                 pts = [(_num(r.get(f)), _num(r.get(col))) for r in rows
@@ -157,7 +174,7 @@ def figure(study, rows: list[dict], path: Path) -> Optional[Path]:
             positive = [ln for ln in ax.get_lines() if len(ln.get_ydata()) and min(ln.get_ydata()) > 0]
             if col != "objective" and positive and len(positive) == len(ax.get_lines()):
                 ax.set_yscale("log")
-            if i == 0 and j == 0:
+            if i == 0 and j == 0 and ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=7, loc="best")
     fig.suptitle(f"{study.name}: metrics against the swept fields "
                  f"({'median and min-max over samples' if study.sample and study.grid else 'one point per run'})",
