@@ -1,15 +1,19 @@
 """The ``hpf-pin`` command line.
 
     hpf-pin run [CONFIG] [--out DIR] [--duration S] [--viz [--zmq-url URL] [--viz-rate N] [--viz-wait]]
-    hpf-pin compare CONFIG [--out DIR] [--duration S] [--workers N]
+    hpf-pin compare CONFIG [--out DIR] [--duration S] [--workers N | --scheduler ADDRESS] [--tune N]
+    hpf-pin sweep CONFIG [--set FIELD=V1,V2,...]... [--sample FIELD=DIST]... [--samples N] [--seed S]
+                  [--duration S] [--workers N | --scheduler ADDRESS] [--out DIR] [--resume] [--keep-logs]
+    hpf-pin tune CONFIG [--param FIELD=DIST]... [--trials N] [--seed S] [--duration S] [--workers N | --scheduler A]
     hpf-pin inspect [CONFIG | ROBOT] [--json]
     hpf-pin view DIR [--html FILE] [--zmq-url URL] [--fps N]
     hpf-pin serve
     hpf-pin init ROBOT [--ee FRAME] [--target-force N] [--out FILE] [--overwrite]
 
 Errors become one line on stderr and a non-zero exit: 2 for bad input (config, URDF,
-arguments, paths, run folders), 1 for a run that diverged, a failed write (a full disk)
-or an internal error, 130 for Ctrl-C and 143 for SIGTERM (handled like Ctrl-C);
+arguments, paths, run folders), 1 for a `run` that diverged, a failed write (a full disk)
+or an internal error (compare, sweep and tune exit 0 when they complete, whatever their
+runs do), 130 for Ctrl-C and 143 for SIGTERM (handled like Ctrl-C);
 whatever was computed before is written first. Every warning is one line, printed
 once, as ``hpf-pin: warning: ...``.
 """

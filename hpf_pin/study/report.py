@@ -33,6 +33,24 @@ def summary_metrics(rows: list[dict]) -> dict:
             out[col] = (label, unit, scale)
     return out
 BEST = 5  # runs listed as the best
+_UNITS = {  # a field's last key (or section and key) -> its unit, as the config's reference gives it
+    "mass": "kg", "mass_scale": "-", "inertia_scale": "-", "com": "m", "com_shift": "m", "xyz": "m",
+    "xyz_shift": "m", "viscous": "N m s/rad", "coulomb": "N m", "stiffness": "N/m", "damping": "N s/m",
+    "duration": "s", "dt": "s", "settle_time": "s", "K_pp": "1/s", "K_fp": "1/s", "K_d": "N m s/rad",
+    "K_np": "1/s", "K1": "1/s", "K2": "1/s^2", "eps": "s", "eps0": "s", "alpha1": "-", "alpha2": "-",
+    "cutoff": "Hz", "gamma": "-", "K_f": "-", "gamma_delta": "N m/rad", "delta_max": "N m", "delta0": "N m",
+    "sigma": "1/s", "kappa": "s/rad", "width": "-", "phi": "rad or rad/s", "K_p": "1/s^2", "K_v": "1/s",
+    "K_Fp": "1/s^2", "K_Fv": "1/s", "K_Fi": "1/s^3", "q0": "rad",
+    ("controller", "rho"): "N m", ("observer", "rho"): "rad/s^2", ("plant", "damping"): "N s/m",
+    ("controller", "damping"): "m",
+}
+
+
+def field_label(path: str) -> str:
+    """An axis label for a dotted field: the path and its unit."""
+    parts = [p for p in path.split(".") if not p.isdigit()]
+    unit = _UNITS.get((parts[0], parts[-1])) or _UNITS.get(parts[-1])
+    return f"{path} [{unit}]" if unit else f"{path} [config units]"
 
 
 def _value(text: str):
@@ -168,7 +186,7 @@ def figure(study, rows: list[dict], path: Path) -> Optional[Path]:
                 if failed:
                     ax.plot(failed, [0.0] * len(failed), "x", color=c, ms=7, mew=1.5,
                             label=f"{name}: diverged/failed")
-            ax.set_xlabel(f)
+            ax.set_xlabel(field_label(f))
             ax.set_ylabel(f"{label} [{unit}]")
             ax.grid(True, alpha=0.3)
             positive = [ln for ln in ax.get_lines() if len(ln.get_ydata()) and min(ln.get_ydata()) > 0]
