@@ -11,7 +11,7 @@ with ``@register``.
 from __future__ import annotations
 
 import dataclasses
-from typing import Annotated, Literal, Optional, Union
+from typing import Annotated, ClassVar, Literal, Optional, Union
 
 import numpy as np
 from pydantic import BaseModel, Field
@@ -59,7 +59,13 @@ def _plain(value, name: str, section: str, robot):
 
 
 class _Method(Strict):
-    """What every method's config shares: building the algorithm from plain parameters."""
+    """What every method's config shares: building the algorithm from plain parameters.
+
+    ``main_gains`` are the fields ``hpf-pin tune`` (and ``compare --tune``) search by default: the
+    few a control engineer would tune first, each log-uniformly around its value.
+    """
+
+    main_gains: ClassVar[tuple[str, ...]] = ()
 
     def params(self, robot, section: str):
         """The algorithm's ``*Params`` from this validated section."""
@@ -120,6 +126,7 @@ class NNOConfig(_Method):
     """Gains of the NNO; defaults are the paper's Sect. 5.1."""
 
     type: Literal["nno"] = "nno"
+    main_gains: ClassVar[tuple[str, ...]] = ("K1", "K2")
     K1: AutoGain = 10.0  # [1/s]
     K2: AutoGain = 400.0  # [1/s^2]
     gamma: Num = Field(5.0, ge=0)  # Gamma_o^-1 (the paper's Gamma = 0.2 I)
@@ -139,6 +146,9 @@ class HGOConfig(_Method):
     """Gains of the HGO; defaults are the typical alpha1 = 9, alpha2 = 6, eps = 0.01, no model term."""
 
     type: Literal["hgo"] = "hgo"
+    # eps alone: 1/eps is the observer's bandwidth, the high-gain knob; alpha1, alpha2 place
+    # the poles' pattern (s^2 + alpha1 s + alpha2) and are kept, as in the HGO literature
+    main_gains: ClassVar[tuple[str, ...]] = ("eps",)
     alpha1: Gain = 9.0  # [-]
     alpha2: Gain = 6.0  # [-]
     eps: Num = Field(0.01, gt=0)  # [s] final eps
@@ -153,6 +163,7 @@ class FDConfig(_Method):
     """Cut-off of the low-pass; ``cutoff`` >= the Nyquist frequency means no filtering."""
 
     type: Literal["fd"] = "fd"
+    main_gains: ClassVar[tuple[str, ...]] = ("cutoff",)
     cutoff: Num = Field(50.0, gt=0)  # f_c [Hz]
     v_hat0: Vec | None = None  # [rad/s]; default: zero
 
@@ -162,6 +173,7 @@ class OracleConfig(_Method):
     """The plant's true velocity (no parameters)."""
 
     type: Literal["oracle"] = "oracle"
+    main_gains: ClassVar[tuple[str, ...]] = ()
 
     def build(self, ctx):
         return self.algorithm(None, ctx)
@@ -171,6 +183,7 @@ class HybridGains(_Method):
     """The gains every sliding-variable controller shares; defaults are the paper's Sect. 5.1."""
 
     type: str  # each controller narrows this to its own Literal
+    main_gains: ClassVar[tuple[str, ...]] = ("K_pp", "K_fp", "K_d")  # every hybrid controller's (NNAHPFC's too)
     K_pp: AutoGain = 25.0  # position error gain [1/s]
     K_fp: AutoGain = 100.0  # force error gain [1/s]
     K_d: MatrixGain = 200.0  # damping on s^ [N m s/rad]: scalar, per joint, or SPD (n x n) (K_v in the baselines)
@@ -240,6 +253,9 @@ class RaibertCraigConfig(_Method):
     """Gains: a critically damped 25 rad/s position loop and force loop by default."""
 
     type: Literal["raibert_craig"] = "raibert_craig"
+    # the position loop's stiffness and damping and the force loop's proportional gain; K_Fv,
+    # K_Fi (with K_Fv K_Fp > K_Fi for Hurwitz) and the null-space gains are kept
+    main_gains: ClassVar[tuple[str, ...]] = ("K_p", "K_v", "K_Fp")
     K_p: Gain = 625.0  # position stiffness [1/s^2]
     K_v: Gain = 50.0  # position damping [1/s]
     K_Fp: Gain = 625.0  # force error gain [1/s^2]
