@@ -1,0 +1,414 @@
+"""Tuning: Optuna (TPE, seeded) searches a scenario's gains on the objective J, trials in parallel on Dask.
+
+J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm (:func:`~hpf_pin.study.worker.objective`),
+over the whole run. By default the searched fields are the main gains of the configured observer and
+controller (``main_gains`` of their config classes in :mod:`hpf_pin.methods`), each log-uniformly within a
+factor 4 of its value (``auto`` gains: their resolved value): a scalar gain g as g in loguniform(g/4, 4 g);
+an array or matrix gain G (per joint, or the SPD matrix of an auto K_d) as one factor f in loguniform(1/4, 4),
+the trial's value f G. ``--param FIELD=DIST`` searches a field explicitly instead: loguniform(a,b),
+uniform(a,b) or choice(a,b,...).
+
+Trial 0 is the config as given, so the best config is never worse than the start. ``engine.workers`` trials
+are in flight at a time: ask, submit, and as each finishes tell its J (a diverged or failed trial is told
+FAIL) and ask the next. With several trials in flight the order they finish in steers the sampler, so runs
+on different numbers of workers may differ after the first trials.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import shlex
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+from ..errors import ConfigError, HpfPinError
+from .distributions import Distribution, parse_distribution
+from .fields import get_path, parse_assignment, with_values
+from .spec import RunTask, run_id
+from .worker import objective, run_task
+
+__all__ = ["Param", "Tuning", "TuneOutcome", "load_tuning", "tuning_for", "run_tuning", "SPAN", "ALLOWED"]
+
+SPAN = 4.0  # default search range: value / SPAN to value * SPAN
+ALLOWED = "loguniform(a,b), uniform(a,b) or choice(a,b,...)"
+_METRICS = ["rms_force_error_full", "rms_position_error_full"]
+
+
+@dataclass(frozen=True)
+class Param:
+    """One searched field: its distribution, and (array gains) the array a searched factor multiplies."""
+
+    field: str  # dotted config path, e.g. controller.K_pp
+    dist: Distribution
+    start: Any  # the search variable's value in the config as given (1.0 for a factor)
+    base: Optional[list] = None  # an array gain's value; the search variable is then a factor on it
+
+    @property
+    def name(self) -> str:
+        """The column and Optuna name: the field, or ``FIELD:factor``."""
+        return f"{self.field}:factor" if self.base is not None else self.field
+
+    def optuna(self):
+        from optuna.distributions import CategoricalDistribution, FloatDistribution
+
+        if self.dist.kind == "choice":
+            return CategoricalDistribution(list(self.dist.args))
+        lo, hi = self.dist.bounds()
+        return FloatDistribution(lo, hi, log=self.dist.kind == "loguniform")
+
+    def value(self, x: Any) -> Any:
+        """The config value of search variable x."""
+        if self.base is None:
+            return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else x
+        return (np.asarray(self.base, dtype=float) * float(x)).tolist()
+
+    def describe(self) -> str:
+        return f"{self.name} ~ {self.dist.text}"
+
+
+@dataclass
+class Tuning:
+    """A validated tuning: the scenario mapping (every field filled in), the searched fields, the budget."""
+
+    name: str
+    source: str
+    base_dir: str
+    data: dict  # the scenario as validated (its URDF an absolute path)
+    params: list[Param]
+    trials: int
+    seed: int
+    command: str = ""
+
+    def describe(self) -> str:
+        methods = f"{self.data['observer']['type']} + {self.data['controller']['type']}"
+        return f"{methods} ({', '.join(p.describe() for p in self.params)})"
+
+    def mapping(self, values: Optional[dict]) -> dict:
+        """The trial's scenario mapping (``None``: the config as given)."""
+        if values is None:
+            return self.data
+        return with_values(self.data, {p.field: p.value(values[p.name]) for p in self.params}, "--param")
+
+    def task(self, number: int, values: Optional[dict]) -> RunTask:
+        """Trial ``number`` as a study's RunTask (an invalid value makes a failed row, not an error)."""
+        from ..config import parse_config
+
+        data, error = self.mapping(values), None
+        shown = values if values is not None else {p.name: p.start for p in self.params}
+        try:
+            rid = run_id(parse_config(data, self.base_dir, source=f"trial {number}"))
+        except HpfPinError as exc:
+            error, rid = str(exc), "-"
+        return RunTask(self.name, number, None, shown, self.seed, data, self.base_dir, rid, error)
+
+
+# ------------------------------------------------------------------ reading a tuning
+def _explicit(text: str, data: dict) -> Param:
+    f, rest = parse_assignment(text, "--param")
+    dist = parse_distribution(rest, f"--param {f}")
+    if dist.kind == "normal":
+        raise ConfigError(f"--param {f}: {rest!r}: normal is not a search range; expected {ALLOWED}")
+    if dist.kind == "choice" and any(not isinstance(v, (int, float, str, bool)) for v in dist.args):
+        raise ConfigError(f"--param {f}: {rest!r}: choice values must be numbers or words (not lists)")
+    current = get_path(data, f, "--param")
+    return Param(f, dist, current)
+
+
+def _default(section: str, gain: str, value: Any) -> Param:
+    f = f"{section}.{gain}"
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        g = float(arr)
+        if not g > 0:
+            raise ConfigError(f"{f}: {g:g}: a log-uniform search needs a positive gain; give --param {f}=DIST")
+        return Param(f, parse_distribution(f"loguniform({g / SPAN!r}, {g * SPAN!r})", f), g)
+    if not np.all(np.isfinite(arr)) or not np.any(arr != 0):
+        raise ConfigError(f"{f}: {arr.tolist()}: cannot scale a zero gain; give --param {f}=DIST")
+    return Param(f, parse_distribution(f"loguniform({1 / SPAN!r}, {SPAN!r})", f), 1.0, arr.tolist())
+
+
+def default_params(resolved) -> list[Param]:
+    """The main gains of a resolved ScenarioConfig's observer and controller, around their values."""
+    out = []
+    for section in ("observer", "controller"):
+        cfg = getattr(resolved, section)
+        out += [_default(section, g, getattr(cfg, g)) for g in type(cfg).main_gains]
+    return out
+
+
+def _scenario_data(cfg) -> dict:
+    """A ScenarioConfig as a mapping that validates to it again (its URDF an absolute path)."""
+    data = cfg.model_dump(mode="json", exclude={"base_dir"})
+    data["robot"]["urdf"] = str(cfg.urdf_path().resolve())
+    data["robot"]["name"] = None
+    return data
+
+
+def tuning_for(cfg, specs: Sequence[str] = (), trials: int = 32, seed: int = 0, source: str = "config",
+               command: str = "", allow_empty: bool = False) -> Tuning:
+    """The Tuning of a validated ScenarioConfig; ConfigError for a bad --param, before anything runs."""
+    from ..config import parse_config
+    from ..scenario import build_scenario
+
+    sim = build_scenario(cfg)
+    data = _scenario_data(cfg)
+    params = [_explicit(s, data) for s in specs] if specs else default_params(sim.config)
+    names = [p.field for p in params]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigError(f"--param {dup[0]}: given twice")
+    if not params and not allow_empty:
+        raise ConfigError(f"{source}: nothing to tune: {cfg.observer.type} + {cfg.controller.type} have no main "
+                          "gains; give --param FIELD=DIST")
+    tuning = Tuning(cfg.name, source, str(cfg.base_dir), data, params, trials, seed, command)
+    centre = {p.name: (p.dist.center() if p.base is None else 1.0) for p in params}
+    try:
+        build_scenario(parse_config(tuning.mapping(centre), cfg.base_dir, source=source))
+    except HpfPinError as exc:
+        raise ConfigError(f"--param: {' '.join(str(exc).split())}") from None
+    return tuning
+
+
+def load_tuning(path, specs: Sequence[str] = (), trials: int = 32, seed: int = 0,
+                duration: Optional[float] = None) -> Tuning:
+    """Read the scenario to tune and the --param specs; every bad input is a ConfigError, before any runs."""
+    from ..config import parse_config, read_config_data
+
+    overrides = {"simulation.duration": duration} if duration is not None else None
+    path, data = read_config_data(path, overrides)
+    source = str(path)
+    if isinstance(data, dict) and "runs" in data:
+        raise ConfigError(f"{source}: runs: tune searches the gains of one scenario; to tune every run of a "
+                          f"comparison use `hpf-pin compare {source} --tune N`")
+    cfg = parse_config(data, path.resolve().parent, source=source)
+    words = ["hpf-pin", "tune", source] + [f"--param={s}" for s in specs] + ["--trials", str(trials), "--seed",
+                                                                           str(seed)]
+    words += ["--duration", f"{duration:g}"] if duration is not None else []
+    return tuning_for(cfg, specs, trials, seed, source, " ".join(shlex.quote(w) for w in words))
+
+
+# ------------------------------------------------------------------ running
+@dataclass
+class TuneOutcome:
+    """What a tuning did: the trials' J, the best trial and the files written."""
+
+    tuning: Tuning
+    rows: list[dict] = field(default_factory=list)  # one per finished trial, in finishing order
+    interrupted: bool = False
+    elapsed_s: float = 0.0
+    files: list[Path] = field(default_factory=list)
+
+    @property
+    def start(self) -> Optional[dict]:
+        return next((r for r in self.rows if r["number"] == 0), None)
+
+    @property
+    def best(self) -> Optional[dict]:
+        """The finished trial of least J (the start on a tie); None if none finished with a finite J."""
+        ok = [r for r in self.rows if math.isfinite(r["J"])]
+        return min(ok, key=lambda r: (r["J"], r["number"])) if ok else None
+
+    @property
+    def failed(self) -> int:
+        return sum(1 for r in self.rows if r["status"] != "ok")
+
+    def best_data(self) -> dict:
+        """The best trial's scenario mapping (the config as given if no trial beat it or none finished)."""
+        b = self.best
+        return self.tuning.mapping(None if b is None or b["number"] == 0 else b["values"])
+
+    def best_config(self):
+        """The best trial's ScenarioConfig."""
+        from ..config import parse_config
+
+        return parse_config(self.best_data(), self.tuning.base_dir, source=f"{self.tuning.name} (tuned)")
+
+    def summary(self) -> str:
+        t, s, b = self.tuning, self.start, self.best
+        lines = [f"{t.name}: {len(self.rows)} of {t.trials} trials in {self.elapsed_s:.1f} s, {self.failed} failed "
+                 "or diverged" + (" (interrupted)" if self.interrupted else "")]
+        lines.append(f"J as given {_num(s['J'] if s else None)}, best {_num(b['J'] if b else None)}"
+                     + (f" (trial {b['number']}, {_improvement(s, b)})" if b else ""))
+        if b is not None:
+            lines += [f"  {p.field} = {_value_text(p, b['values'][p.name])}" for p in t.params]
+        return "\n".join(lines)
+
+
+def _num(J: Optional[float]) -> str:
+    return "n/a" if J is None else "inf (failed)" if not math.isfinite(J) else f"{J:.4g}"
+
+
+def _improvement(start: Optional[dict], best: dict) -> str:
+    if start is None or not math.isfinite(start["J"]) or start["J"] <= 0:
+        return "the start has no finite J"
+    return f"{100 * (1 - best['J'] / start['J']):.1f} % lower"
+
+
+def _value_text(p: Param, x: Any) -> str:
+    if p.base is None:
+        return f"{x:.4g}" if isinstance(x, float) else str(x)
+    return f"{x:.4g} x {p.base} = {np.round(p.value(x), 6).tolist()}"
+
+
+class _TrialsCsv:
+    """trials.csv, one row per finished trial, appended and flushed."""
+
+    def __init__(self, path: Path, params: list[Param]):
+        self.path, self.params = path, params
+        self.header = (["number"] + [p.name for p in params] + ["J", "status"] + _METRICS
+                       + ["wall_time_s", "run_id", "error"])
+        self.file = open(path, "w", newline="", encoding="utf-8")
+        self.writer = csv.writer(self.file)
+        self.writer.writerow(self.header)
+        self.file.flush()
+
+    def append(self, row: dict) -> None:
+        cells = {"number": row["number"], **row["values"], **row}
+        self.writer.writerow([_cell(cells.get(k)) for k in self.header])
+        self.file.flush()
+
+    def close(self) -> None:
+        self.file.close()
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, (list, tuple)):
+        return str(list(v))
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def _trial_row(number: int, values: dict, row: dict) -> dict:
+    status = row.get("status", "failed")
+    return {"number": number, "values": values, "J": objective(row), "status": status,
+            **{k: row.get(k) for k in _METRICS}, "wall_time_s": row.get("wall_time_s"),
+            "run_id": row.get("run_id"), "error": row.get("error") or row.get("diverged") or ""}
+
+
+def _study(tuning: Tuning):
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=tuning.seed))
+    start = {p.name: p.start for p in tuning.params if _enqueueable(p)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a start value outside an explicit range is still trial 0's
+        study.enqueue_trial(start, skip_if_exists=False)
+    return study
+
+
+def _enqueueable(p: Param) -> bool:
+    """Can Optuna hold the start value? (An explicit range over an array field: the start is an array.)"""
+    if p.dist.kind == "choice":
+        return p.start in p.dist.args
+    return isinstance(p.start, (int, float)) and not isinstance(p.start, bool)
+
+
+def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> TuneOutcome:
+    """Run the trials of ``tuning`` on ``engine`` (started); writes out/trials.csv as trials finish, then
+    out/tuned.yaml and out/report.md. Ctrl-C stops it; what finished is written."""
+    from optuna.trial import TrialState
+
+    from .sweep import progress_bar
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    study, dists = _study(tuning), {p.name: p.optuna() for p in tuning.params}
+    outcome, table = TuneOutcome(tuning), _TrialsCsv(out / "trials.csv", tuning.params)
+    running: dict = {}
+    done = engine.as_completed()
+    bar = progress_bar(tuning.trials, progress, tuning.name)
+    t0 = time.perf_counter()
+
+    def launch() -> None:
+        trial = study.ask(dists)
+        values = None if trial.number == 0 else dict(trial.params)  # trial 0: the config as given
+        task = tuning.task(trial.number, values)
+        fut = engine.submit(run_task, task)
+        running[fut] = (trial, task.values)
+        done.add(fut)
+
+    try:
+        for _ in range(min(max(1, engine.workers), tuning.trials)):
+            launch()
+        for fut in done:
+            trial, values = running.pop(fut)
+            raw = fut.result()
+            if raw.get("status") == "interrupted":
+                raise KeyboardInterrupt
+            row = _trial_row(trial.number, values, raw)
+            if math.isfinite(row["J"]):
+                study.tell(trial, row["J"])
+            else:
+                study.tell(trial, state=TrialState.FAIL)
+            outcome.rows.append(row)
+            table.append(row)
+            best = outcome.best
+            bar.set_postfix(J=_num(best["J"] if best else None), failed=outcome.failed, refresh=False)
+            bar.update(1)
+            if len(study.trials) < tuning.trials:
+                launch()
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+    finally:
+        if running:
+            engine.client.cancel(list(running), force=True)
+        bar.close()
+        table.close()
+        outcome.elapsed_s = time.perf_counter() - t0
+        outcome.files = [table.path] + _write_outputs(outcome, out)
+    return outcome
+
+
+# ------------------------------------------------------------------ outputs
+def _write_outputs(outcome: TuneOutcome, out: Path) -> list[Path]:
+    from ..runfolder import write_text
+
+    files = [write_text(out / "report.md", report_markdown(outcome))]
+    if outcome.rows:
+        files.insert(0, write_text(out / "tuned.yaml", tuned_yaml(outcome)))
+    return files
+
+
+def tuned_yaml(outcome: TuneOutcome) -> str:
+    """The best config as a runnable scenario YAML (every field resolved), with J before and after."""
+    from ..runfolder import _config_yaml
+    from ..scenario import build_scenario
+
+    t, s, b = outcome.tuning, outcome.start, outcome.best
+    sim = build_scenario(outcome.best_config())
+    head = [f"# hpf-pin tune: {t.name}, the best of {len(outcome.rows)} trials"
+            + (f" (trial {b['number']})" if b else " (none finished with a finite J: the config as given)"),
+            "# J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm (whole run)",
+            f"# J before (the config as given): {_num(s['J'] if s else None)}; after: {_num(b['J'] if b else None)}"]
+    if b is not None:
+        head += [f"#   {p.field} = {_value_text(p, b['values'][p.name])}" for p in t.params]
+    head += [f"# {t.command}" if t.command else "#", ""]
+    return "\n".join(head) + _config_yaml(sim.config)
+
+
+def report_markdown(outcome: TuneOutcome) -> str:
+    """report.md: start J, best J, the improvement, the best values, failures and the command."""
+    t, s, b = outcome.tuning, outcome.start, outcome.best
+    lines = [f"# Tuning {t.name}", "", f"{len(outcome.rows)} of {t.trials} trials (Optuna TPE, seed {t.seed}) "
+             f"on J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm"
+             + (" (interrupted)" if outcome.interrupted else "") + ".", "",
+             f"- J as given (trial 0): {_num(s['J'] if s else None)}",
+             f"- best J: {_num(b['J'] if b else None)}" + (f" (trial {b['number']})" if b else ""),
+             f"- improvement: {_improvement(s, b) if b else 'n/a'}",
+             f"- failed or diverged trials: {outcome.failed}", "", "| field | range | as given | best |",
+             "|---|---|---|---|"]
+    for p in t.params:
+        best = _value_text(p, b["values"][p.name]) if b else "n/a"
+        start = _value_text(p, s["values"][p.name]) if s else _cell(p.start)
+        lines.append(f"| {p.name} | {p.dist.text} | {start} | {best} |")
+    lines += ["", f"Command: `{t.command}`" if t.command else "", ""]
+    return "\n".join(lines)
+
