@@ -327,6 +327,7 @@ def _workers(text: str) -> int:
 def _cmd_compare(args) -> int:
     from .compare import run_comparison
     from .config import load_comparison
+    from .engine import default_workers
     from .guards import writable_dir
     from .scenario import build_scenario
 
@@ -338,13 +339,18 @@ def _cmd_compare(args) -> int:
                                                                         "--out (default runs/<name>)")
     for cfg in cmp.scenarios:
         writable_dir(out / cfg.name, f"--out: run {cfg.name!r}")
+    tunings = _compare_tunings(args, cmp, out)  # [] without --tune; bad input raised before anything runs
     names = ", ".join(c.name for c in cmp.scenarios)
     for msg in late:
         _say("warning", msg)
-    print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) with {args.workers} workers",
+    workers = args.workers or default_workers()
+    tuned = _tune_comparison(args, cmp, tunings, out) if tunings else None
+    print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) with {workers} workers",
           file=sys.stderr, flush=True)
-    entries = run_comparison(cmp, out, workers=args.workers)
+    entries = run_comparison(cmp, out, workers=workers)
     print((out / "comparison.md").read_text())
+    if tuned is not None:
+        entries += _compare_tuned(args, cmp, tuned, tunings, entries, out, workers)
     for e in entries:
         for msg in e.get("warnings") or []:
             _say("warning", f"{e['name']}: {msg}")
@@ -358,6 +364,49 @@ def _cmd_compare(args) -> int:
         print(f"hpf-pin: interrupted: {', '.join(interrupted)}; their logs up to then are in {out}", file=sys.stderr)
         return _interrupted_status()
     return EXIT_OK
+
+
+def _compare_tunings(args, cmp, out: Path) -> list:
+    """compare --tune: each run's Tuning (checked now) and its output folders; [] without --tune."""
+    from .guards import writable_dir
+    from .study.fair import comparison_tunings
+
+    if args.tune is None:
+        return []
+    command = f"hpf-pin compare {args.config} --tune {args.tune}" + (
+        f" --duration {args.duration:g}" if args.duration is not None else "")
+    tunings = comparison_tunings(cmp, args.tune, seed=0, command=command)
+    for cfg in cmp.scenarios:
+        writable_dir(out / "tune" / cfg.name, f"--out: tuning of run {cfg.name!r}")
+        writable_dir(out / "tuned" / cfg.name, f"--out: tuned run {cfg.name!r}")
+    return tunings
+
+
+def _tune_comparison(args, cmp, tunings: list, out: Path):
+    """compare --tune: (the tuned ComparisonConfig, each run's TuneOutcome), tuned on the Dask engine."""
+    from .study.fair import tune_comparison
+
+    with _engine(args) as engine:
+        print(f"hpf-pin: tuning {len(tunings)} runs of {cmp.name} with {args.tune} trials each on "
+              f"{engine.describe()}", file=sys.stderr, flush=True)
+        return tune_comparison(cmp, tunings, out / "tune", engine, progress=True)
+
+
+def _compare_tuned(args, cmp, tuned, tunings: list, entries: list, out: Path, workers: int) -> list:
+    """compare --tune: the tuned comparison (out/tuned) and tuning.md; returns its entries."""
+    from .compare import evaluate_claims, run_comparison
+    from .runfolder import write_text
+    from .study.fair import tuning_markdown
+
+    tuned_cmp, outcomes = tuned
+    print(f"hpf-pin: comparing the {len(tunings)} tuned runs of {cmp.name}", file=sys.stderr, flush=True)
+    tuned_entries = run_comparison(tuned_cmp, out / "tuned", workers=workers)
+    text = tuning_markdown(cmp, args.tune, evaluate_claims(entries), evaluate_claims(tuned_entries), outcomes,
+                           tunings[0].command if tunings else "")
+    write_text(out / "tuning.md", text)
+    print(text)
+    print(f"wrote {out}/tune/<run>/tuned.yaml, {out}/tuned/comparison.md and {out}/tuning.md")
+    return tuned_entries
 
 
 def _engine(args):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 import shlex
 import time
 import warnings
@@ -37,6 +38,7 @@ __all__ = ["Param", "Tuning", "TuneOutcome", "load_tuning", "tuning_for", "run_t
 
 SPAN = 4.0  # default search range: value / SPAN to value * SPAN
 ALLOWED = "loguniform(a,b), uniform(a,b) or choice(a,b,...)"
+_KIND = re.compile(r"^\s*(loguniform|uniform|choice|normal)\s*\(")
 _METRICS = ["rms_force_error_full", "rms_position_error_full"]
 
 
@@ -110,7 +112,11 @@ class Tuning:
 
 # ------------------------------------------------------------------ reading a tuning
 def _explicit(text: str, data: dict) -> Param:
+    if not isinstance(text, str) or "=" not in text:
+        raise ConfigError(f"--param: {text!r}: expected FIELD=DIST, such as controller.K_pp=loguniform(10,100)")
     f, rest = parse_assignment(text, "--param")
+    if not _KIND.match(rest):
+        raise ConfigError(f"--param {f}: {rest!r}: not a search range; expected {ALLOWED}")
     dist = parse_distribution(rest, f"--param {f}")
     if dist.kind == "normal":
         raise ConfigError(f"--param {f}: {rest!r}: normal is not a search range; expected {ALLOWED}")
