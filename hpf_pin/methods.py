@@ -67,6 +67,10 @@ class _Method(Strict):
 
     main_gains: ClassVar[tuple[str, ...]] = ()
 
+    def gain_floor(self, dt: float) -> dict[str, float]:
+        """The least value of a main gain this method accepts at control period ``dt`` [s] (none by default)."""
+        return {}
+
     def params(self, robot, section: str):
         """The algorithm's ``*Params`` from this validated section."""
         names = [f.name for f in dataclasses.fields(self.params_class)]
@@ -156,6 +160,12 @@ class HGOConfig(_Method):
     anti_peaking: Optional[Union[GainRamp, EstimateSaturation]] = Field(None, discriminator="type")
     q_hat0: Vec | None = None  # [rad] one per DOF (a continuous joint's angle); default: the measured q(0)
     v_hat0: Vec | None = None  # [rad/s]; default: zero
+
+    def gain_floor(self, dt: float) -> dict[str, float]:
+        """eps [s] above the discretised observer's limit: r = dt/eps < 2/alpha1 and alpha2 r^2 + 2 alpha1 r < 4."""
+        a1, a2 = np.asarray(self.alpha1, dtype=float), np.asarray(self.alpha2, dtype=float)
+        r_max = np.minimum(2.0 / a1, (np.sqrt(a1**2 + 4.0 * a2) - a1) / a2)
+        return {"eps": 1.01 * float(dt) / float(np.min(r_max))}  # 1 % inside the strict bound
 
 
 @register("observer", O.FiniteDifferenceObserver, O.FDParams)

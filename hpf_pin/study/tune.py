@@ -3,12 +3,15 @@
 J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm (:func:`~hpf_pin.study.worker.objective`),
 over the whole run. By default the searched fields are the main gains of the configured observer and
 controller (``main_gains`` of their config classes in :mod:`hpf_pin.methods`), each log-uniformly within a
-factor 4 of its value (``auto`` gains: their resolved value): a scalar gain g as g in loguniform(g/4, 4 g);
+factor 4 of its value (``auto`` gains: their resolved value): a scalar gain g as g in loguniform(g/4, 4 g)
+(from the method's ``gain_floor`` up: the HGO's eps stops at its discretisation limit);
 an array or matrix gain G (per joint, or the SPD matrix of an auto K_d) as one factor f in loguniform(1/4, 4),
 the trial's value f G. ``--param FIELD=DIST`` searches a field explicitly instead: loguniform(a,b),
 uniform(a,b) or choice(a,b,...).
 
-Trial 0 is the config as given, so the best config is never worse than the start. ``engine.workers`` trials
+Trial 0 is the config as given, so the best config is never worse than the start. The sampler models J
+after a quarter of the budget (:func:`startup_trials`), multivariate, with a constant liar for the trials in
+flight. ``engine.workers`` trials
 are in flight at a time: ask, submit, and as each finishes tell its J (a diverged or failed trial is told
 FAIL) and ask the next. With several trials in flight the order they finish in steers the sampler, so runs
 on different numbers of workers may differ after the first trials.
@@ -126,14 +129,20 @@ def _explicit(text: str, data: dict) -> Param:
     return Param(f, dist, current)
 
 
-def _default(section: str, gain: str, value: Any) -> Param:
+def _default(section: str, gain: str, value: Any, floor: Optional[float] = None) -> Param:
+    """loguniform(g/SPAN, g SPAN) of a scalar gain g (from ``floor`` up, if the method has one); a factor
+    loguniform(1/SPAN, SPAN) on an array gain."""
     f = f"{section}.{gain}"
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         g = float(arr)
         if not g > 0:
             raise ConfigError(f"{f}: {g:g}: a log-uniform search needs a positive gain; give --param {f}=DIST")
-        return Param(f, parse_distribution(f"loguniform({g / SPAN!r}, {g * SPAN!r})", f), g)
+        lo = g / SPAN
+        if floor is not None and lo < floor < g * SPAN:
+            lo = float(f"{floor:.4g}")
+            lo = lo if lo >= floor else lo * (1 + 1e-4)
+        return Param(f, parse_distribution(f"loguniform({lo!r}, {g * SPAN!r})", f), g)
     if not np.all(np.isfinite(arr)) or not np.any(arr != 0):
         raise ConfigError(f"{f}: {arr.tolist()}: cannot scale a zero gain; give --param {f}=DIST")
     return Param(f, parse_distribution(f"loguniform({1 / SPAN!r}, {SPAN!r})", f), 1.0, arr.tolist())
@@ -144,7 +153,8 @@ def default_params(resolved) -> list[Param]:
     out = []
     for section in ("observer", "controller"):
         cfg = getattr(resolved, section)
-        out += [_default(section, g, getattr(cfg, g)) for g in type(cfg).main_gains]
+        floor = cfg.gain_floor(resolved.simulation.dt)
+        out += [_default(section, g, getattr(cfg, g), floor.get(g)) for g in type(cfg).main_gains]
     return out
 
 
@@ -298,11 +308,19 @@ def _trial_row(number: int, values: dict, row: dict) -> dict:
             "run_id": row.get("run_id"), "error": row.get("error") or row.get("diverged") or ""}
 
 
+def startup_trials(trials: int) -> int:
+    """Random trials before TPE models J: a quarter of the budget, 1 to 10 (Optuna's default, 10, would leave a
+    small budget a random search of the box, where most draws are worse than a sound start)."""
+    return min(10, max(1, trials // 4))
+
+
 def _study(tuning: Tuning):
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=tuning.seed))
+    sampler = optuna.samplers.TPESampler(seed=tuning.seed, n_startup_trials=startup_trials(tuning.trials),
+                                         multivariate=True, constant_liar=True)
+    study = optuna.create_study(direction="minimize", sampler=sampler)
     start = {p.name: p.start for p in tuning.params if _enqueueable(p)}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a start value outside an explicit range is still trial 0's
