@@ -159,41 +159,7 @@ def figure(study, rows: list[dict], path: Path) -> Optional[Path]:
     markers = "os^Dvp*"
     for j, f in enumerate(fields):
         for i, col in enumerate(metrics):
-            ax = axes[i][j]
-            label, unit, scale = shown[col]
-            for k, (name, _) in enumerate(study.runs):
-                c = colours[k % len(colours)]
-                pts = [(_num(r.get(f)), _num(r.get(col))) for r in rows
-                       if r.get("run") == name and r.get("status") == "ok"]
-                pts = [(x, y * scale) for x, y in pts if x is not None and y is not None]
-                if not pts:
-                    continue
-                if f in study.grid:
-                    by = defaultdict(list)
-                    for x, y in pts:
-                        by[x].append(y)
-                    xs = sorted(by)
-                    med = [float(np.median(by[x])) for x in xs]
-                    ax.plot(xs, med, marker=markers[k % len(markers)], color=c, lw=1.4, label=name)
-                    if any(len(by[x]) > 1 for x in xs):
-                        ax.fill_between(xs, [min(by[x]) for x in xs], [max(by[x]) for x in xs], color=c, alpha=0.18,
-                                        lw=0)
-                else:
-                    ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=12, color=c, alpha=0.7,
-                               marker=markers[k % len(markers)], label=name)
-                failed = [_num(r.get(f)) for r in rows if r.get("run") == name and r.get("status") != "ok"]
-                failed = [x for x in failed if x is not None]
-                if failed:
-                    ax.plot(failed, [0.0] * len(failed), "x", color=c, ms=7, mew=1.5,
-                            label=f"{name}: diverged/failed")
-            ax.set_xlabel(field_label(f))
-            ax.set_ylabel(f"{label} [{unit}]")
-            ax.grid(True, alpha=0.3)
-            positive = [ln for ln in ax.get_lines() if len(ln.get_ydata()) and min(ln.get_ydata()) > 0]
-            if col != "objective" and positive and len(positive) == len(ax.get_lines()):
-                ax.set_yscale("log")
-            if i == 0 and j == 0 and ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=7, loc="best")
+            _panel(axes[i][j], study, rows, f, col, shown[col], colours, markers, legend=(i == 0 and j == 0))
     fig.suptitle(f"{study.name}: metrics against the swept fields "
                  f"({'median and min-max over samples' if study.sample and study.grid else 'one point per run'})",
                  fontsize=10)
@@ -202,6 +168,41 @@ def figure(study, rows: list[dict], path: Path) -> Optional[Path]:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
+
+
+def _panel(ax, study, rows: list[dict], f: str, col: str, spec: tuple, colours, markers, legend: bool) -> None:
+    """One metric against one field: per run, the median over samples with its min-max band (a grid field)
+    or a dot per run (a drawn field); runs that diverged or failed as crosses along the bottom."""
+    label, unit, scale = spec
+    plotted: list[float] = []
+    for k, (name, _) in enumerate(study.runs):
+        c, mk = colours[k % len(colours)], markers[k % len(markers)]
+        pts = [(_num(r.get(f)), _num(r.get(col))) for r in rows if r.get("run") == name and r.get("status") == "ok"]
+        pts = [(x, y * scale) for x, y in pts if x is not None and y is not None]
+        plotted += [y for _, y in pts]
+        if pts and f in study.grid:
+            by = defaultdict(list)
+            for x, y in pts:
+                by[x].append(y)
+            xs = sorted(by)
+            ax.plot(xs, [float(np.median(by[x])) for x in xs], marker=mk, color=c, lw=1.4, label=name)
+            if any(len(by[x]) > 1 for x in xs):
+                ax.fill_between(xs, [min(by[x]) for x in xs], [max(by[x]) for x in xs], color=c, alpha=0.18, lw=0)
+        elif pts:
+            ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=14, color=c, alpha=0.75, marker=mk, label=name,
+                       zorder=3 + len(study.runs) - k)
+        failed = [_num(r.get(f)) for r in rows if r.get("run") == name and r.get("status") != "ok"]
+        failed = [x for x in failed if x is not None]
+        if failed:  # at the bottom of the axes, whatever its scale
+            ax.plot(failed, [0.03] * len(failed), "x", color=c, ms=7, mew=1.5, transform=ax.get_xaxis_transform(),
+                    label=f"{name}: diverged or failed", clip_on=False)
+    ax.set_xlabel(field_label(f))
+    ax.set_ylabel(f"{label} [{unit}]" + (", log scale" if plotted and min(plotted) > 0 else ""))
+    if plotted and min(plotted) > 0:
+        ax.set_yscale("log")
+    ax.grid(True, alpha=0.3, which="both")
+    if legend and ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="best")
 
 
 def write_reports(study, table, out: Path) -> list[Path]:
