@@ -11,10 +11,9 @@ uniform(a,b) or choice(a,b,...).
 
 Trial 0 is the config as given, so the best config is never worse than the start. The sampler models J
 after a quarter of the budget (:func:`startup_trials`), multivariate, with a constant liar for the trials in
-flight. ``engine.workers`` trials
-are in flight at a time: ask, submit, and as each finishes tell its J (a diverged or failed trial is told
-FAIL) and ask the next. With several trials in flight the order they finish in steers the sampler, so runs
-on different numbers of workers may differ after the first trials.
+flight. ``engine.workers`` trials are in flight at a time: ask, submit, and tell each J (a diverged or failed
+trial is told FAIL) in the order the trials were asked, then ask the next. So a seed and a number of workers
+give the same trials on every rerun; a different number of workers gives other trials after the first ones.
 """
 
 from __future__ import annotations
@@ -346,8 +345,7 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
     out.mkdir(parents=True, exist_ok=True)
     study, dists = _study(tuning), {p.name: p.optuna() for p in tuning.params}
     outcome, table = TuneOutcome(tuning), _TrialsCsv(out / "trials.csv", tuning.params)
-    running: dict = {}
-    done = engine.as_completed()
+    running: dict = {}  # in flight, in the order they were asked
     bar = progress_bar(tuning.trials, progress, tuning.name)
     t0 = time.perf_counter()
 
@@ -357,12 +355,12 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
         task = tuning.task(trial.number, values)
         fut = engine.submit(run_task, task)
         running[fut] = (trial, task.values)
-        done.add(fut)
 
     try:
         for _ in range(min(max(1, engine.workers), tuning.trials)):
             launch()
-        for fut in done:
+        while running:  # told in the order asked, whatever finishes first: the same trials on every rerun
+            fut = next(iter(running))
             trial, values = running.pop(fut)
             raw = fut.result()
             if raw.get("status") == "interrupted":
