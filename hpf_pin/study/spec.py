@@ -37,6 +37,7 @@ __all__ = ["Study", "RunTask", "load_study", "run_id", "MAX_RUNS"]
 
 MAX_RUNS = 1_000_000  # runs of one study
 MAX_SAMPLES = 100_000
+MAX_CANDIDATES = 64  # combinations of choice() values tried by Study.validate
 
 
 @dataclass(frozen=True)
@@ -111,22 +112,43 @@ class Study:
                                        self.seed if draw is not None else None, data, str(self.base_dir), rid, error))
         return out
 
+    def _draw_candidates(self) -> list[dict]:
+        """Values of the sampled fields to validate at: the distributions' centres first, then (a ``choice``
+        may mix valid and invalid values, whose draws become failed rows) the other combinations of choices."""
+        centre = {f: d.center() for f, d in self.sample.items()}
+        choices = {f: d.args for f, d in self.sample.items() if d.kind == "choice"}
+        out = [centre]
+        for combo in itertools.islice(itertools.product(*choices.values()), MAX_CANDIDATES):
+            cand = {**centre, **dict(zip(choices, combo))}
+            if cand != centre:
+                out.append(cand)
+        return out
+
     def validate(self) -> None:
-        """Build every grid point of every run (draws at their distributions' centres): ConfigError for the
-        first bad field or value, before anything runs."""
+        """Build every grid point of every run (draws at their distributions' centres, or at any other
+        combination of a ``choice``'s values): ConfigError for the first bad field or value, before anything
+        runs. A point is bad when no candidate draw validates there."""
         from ..config import parse_config
         from ..scenario import build_scenario
 
-        centre = {f: d.center() for f, d in self.sample.items()}
+        candidates = self._draw_candidates()
         for point in self.points():
-            values = {**centre, **point}
             for name, mapping in self.runs:
-                where = _where(self.source, name, values)
-                try:
-                    build_scenario(parse_config(with_values(mapping, values), self.base_dir, source=where))
-                except HpfPinError as exc:
-                    msg = str(exc)
-                    raise type(exc)(msg if msg.startswith(where) else f"{where}: {msg}") from None
+                first = None
+                for draw in candidates:
+                    values = {**draw, **point}
+                    where = _where(self.source, name, values)
+                    try:
+                        build_scenario(parse_config(with_values(mapping, values), self.base_dir, source=where))
+                    except HpfPinError as exc:
+                        if first is None:
+                            msg = str(exc)
+                            first = type(exc)(msg if msg.startswith(where) else f"{where}: {msg}")
+                        continue
+                    first = None
+                    break
+                if first is not None:
+                    raise first from None
 
 
 def _where(source: str, run: str, values: dict) -> str:
