@@ -391,10 +391,9 @@ def _cmd_sweep(args) -> int:
         raise ConfigError(f"--out: {out / 'results.csv'} exists (a study ran there); pass --resume to continue it, "
                           "or choose another --out")
     engine = _engine(args)
-    print(f"hpf-pin: sweep {study.name}: {study.size} runs ({len(study.runs)} runs x {len(study.points())} grid "
-          f"points x {max(1, study.samples)} samples)", file=sys.stderr, flush=True)
-    with engine:
-        print(f"hpf-pin: on {engine.describe()}", file=sys.stderr, flush=True)
+    with engine:  # a scheduler that cannot be reached is one error line, before any other
+        print(f"hpf-pin: sweep {study.name}: {study.size} runs ({len(study.runs)} runs x {len(study.points())} grid "
+              f"points x {max(1, study.samples)} samples) on {engine.describe()}", file=sys.stderr, flush=True)
         res = run_sweep(study, out, engine, resume=args.resume, keep_logs=args.keep_logs,
                         progress=not args.no_progress)
     print(f"{res.done} runs in {res.elapsed_s:.1f} s: {res.ok} ok, {res.diverged} diverged, {res.failed} failed"

@@ -20,6 +20,8 @@ __all__ = ["Engine", "default_workers", "check_scheduler_address"]
 
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ws|wss)://[^\s/]+(:\d{1,5})?$")
 CONNECT_TIMEOUT = 20.0  # [s] to reach a scheduler and see a worker
+PROBE_TIMEOUT = 5.0  # [s] to open a TCP connection to the scheduler's port
+DEFAULT_PORT = 8786  # a Dask scheduler's
 
 
 def default_workers() -> int:
@@ -79,9 +81,10 @@ class Engine:
                                         silence_logs=quiet)
             self.client = Client(self.cluster, set_as_default=False)
             return
+        self._probe()
         try:
             self.client = Client(self.scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
-        except (OSError, TimeoutError) as exc:
+        except Exception as exc:  # noqa: BLE001  (OSError, TimeoutError; MemoryError etc. from a non-Dask peer)
             raise ConfigError(f"--scheduler: {self.scheduler}: cannot reach a Dask scheduler there "
                               f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}); start one with "
                               "`dask scheduler` (see the README)") from None
@@ -92,6 +95,23 @@ class Engine:
             raise ConfigError(f"--scheduler: {self.scheduler}: the scheduler has no workers after "
                               f"{CONNECT_TIMEOUT:g} s; start some with `dask worker {self.scheduler}`") from None
         self._check_workers()
+
+    def _probe(self) -> None:
+        """A tcp:// address where nothing listens fails now (Dask's Client would retry for CONNECT_TIMEOUT)."""
+        import socket
+
+        scheme, _, rest = self.scheduler.partition("://")
+        if scheme != "tcp":
+            return
+        host, sep, port = rest.rpartition(":")
+        if not sep or not port.isdigit():
+            host, port = rest, str(DEFAULT_PORT)
+        try:
+            socket.create_connection((host.strip("[]"), int(port)), timeout=PROBE_TIMEOUT).close()
+        except OSError as exc:
+            why = exc.strerror or str(exc) or type(exc).__name__
+            raise ConfigError(f"--scheduler: {self.scheduler}: cannot reach a Dask scheduler there ({why}); start one "
+                              "with `dask scheduler` (see the README)") from None
 
     def _check_workers(self) -> None:
         import hpf_pin
