@@ -77,8 +77,10 @@ class Engine:
             logging.getLogger(name).setLevel(quiet)
         if self.scheduler is None:
             n = self.requested or default_workers()
+            # no dashboard; the scheduler's HTTP routes on a free port (on 8787, the default, a second cluster
+            # would warn that the port is taken)
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                        silence_logs=quiet)
+                                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, silence_logs=quiet)
             self.client = Client(self.cluster, set_as_default=False)
             return
         self._probe()
