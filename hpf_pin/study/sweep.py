@@ -61,7 +61,7 @@ def run_sweep(study: Study, out: Path, engine, resume: bool = False, keep_logs: 
     table = ResultsTable(out, study.fields, resume=resume)
     todo, skipped = _pending(study, table)
     outcome = SweepOutcome(table, study.size, skipped)
-    logs = str(out / "runs") if keep_logs else None
+    logs = str(out.resolve() / "runs") if keep_logs else None  # absolute: a worker's cwd is not this one's
     t0 = time.perf_counter()
     bar = progress_bar(len(todo), progress, study.name)
     try:
