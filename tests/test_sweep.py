@@ -188,9 +188,11 @@ def scheduler(tmp_path):
         log.close()
 
 
-def test_the_same_sweep_on_a_scheduler(grid, scheduler, tmp_path):
-    out = tmp_path / "out"
-    rc, stdout = sweep(PAPER, *GRID, *FAST, "--scheduler", scheduler, "--out", str(out))
+def test_the_same_sweep_on_a_scheduler(grid, scheduler, tmp_path, monkeypatch):
+    (tmp_path / "client").mkdir()
+    monkeypatch.chdir(tmp_path / "client")  # not the workers' cwd: a relative --out still gets the logs
+    out = tmp_path / "client" / "out"
+    rc, stdout = sweep(PAPER, *GRID, *FAST, "--scheduler", scheduler, "--out", "out", "--keep-logs")
     assert rc == 0 and "4 runs in" in stdout and "2 ok, 2 diverged, 0 failed" in stdout, stdout
     _, rows = table(out)
     local = by_id(table(grid)[1])
@@ -201,6 +203,24 @@ def test_the_same_sweep_on_a_scheduler(grid, scheduler, tmp_path):
             assert float(r["rms_force_error_full"]) == pytest.approx(
                 float(local[r["run_id"]]["rms_force_error_full"]), rel=1e-9)
     assert (out / "results.parquet").is_file() and (out / "summary.md").is_file()
+    logs = sorted(p.name for p in (out / "runs").iterdir())  # --keep-logs: written by the workers
+    assert logs == sorted(f"paper_two_link-{r['run_id']}" for r in rows)
+    assert all((out / "runs" / name / "log.npz").is_file() for name in logs)
+
+
+def test_a_sweep_section(tmp_path):
+    (tmp_path / "s.yaml").write_text(f"extends: {os.path.relpath(PAPER, tmp_path)}\n"
+                                     "sweep:\n  set:\n    controller.K_fp: [50, 100]\n"
+                                     "  sample:\n    nominal.links.link2.mass: normal(4, 0.5)\n"
+                                     "  samples: 2\n  seed: 3\n")
+    rc, stdout = sweep(str(tmp_path / "s.yaml"), *FAST, "--workers", "2", "--out", str(tmp_path / "o"))
+    assert rc == 0 and "4 runs in" in stdout and "4 ok" in stdout, stdout
+    header, rows = table(tmp_path / "o")
+    assert header[3:5] == ["controller.K_fp", "nominal.links.link2.mass"]
+    assert {(r["point"], r["sample"]) for r in rows} == {("0", "0"), ("0", "1"), ("1", "0"), ("1", "1")}
+    draw = {(r["point"], r["sample"]): r["nominal.links.link2.mass"] for r in rows}
+    assert draw["0", "0"] == draw["1", "0"] and draw["0", "1"] == draw["1", "1"]  # common random numbers
+    assert draw["0", "0"] != draw["0", "1"] and all(r["seed"] == "3" for r in rows)
 
 
 # ------------------------------------------------------------------ Monte-Carlo draws
