@@ -9,6 +9,7 @@ package and its arguments; it returns a plain result, and catches its own errors
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import os
 import re
@@ -40,6 +41,24 @@ def check_scheduler_address(address: str) -> str:
     if not _ADDRESS.match(text):
         raise ConfigError(f"--scheduler: {address!r}: expected a Dask scheduler address such as tcp://10.0.0.5:8786")
     return text
+
+
+async def _identity(address: str) -> str:
+    """What answers Dask's ``identity`` at ``address`` ("Scheduler" for a scheduler), or why nothing does."""
+    from distributed.comm import connect
+
+    try:
+        comm = await asyncio.wait_for(connect(address, timeout=PROBE_TIMEOUT), PROBE_TIMEOUT)
+    except Exception as exc:  # noqa: BLE001  (a timeout, a refused or reset connection, a garbled handshake)
+        return f"no Dask handshake in {PROBE_TIMEOUT:g} s" if isinstance(exc, TimeoutError) else type(exc).__name__
+    try:
+        await asyncio.wait_for(comm.write({"op": "identity"}), PROBE_TIMEOUT)
+        reply = await asyncio.wait_for(comm.read(), PROBE_TIMEOUT)
+    except Exception as exc:  # noqa: BLE001
+        return f"no reply to Dask's identity ({type(exc).__name__})"
+    finally:
+        comm.abort()
+    return str(reply.get("type")) if isinstance(reply, dict) else f"a reply of type {type(reply).__name__}"
 
 
 def _hpf_pin_version() -> str:
@@ -114,6 +133,16 @@ class Engine:
             why = exc.strerror or str(exc) or type(exc).__name__
             raise ConfigError(f"--scheduler: {self.scheduler}: cannot reach a Dask scheduler there ({why}); start one "
                               "with `dask scheduler` (see the README)") from None
+        # something listens; a peer that is not a Dask scheduler (its dashboard's port, a web server) would
+        # hold Dask's Client in its handshake for good
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(1) as pool:  # a fresh event loop, whatever this thread runs
+            kind = pool.submit(asyncio.run, _identity(self.scheduler)).result()
+        if kind != "Scheduler":
+            raise ConfigError(f"--scheduler: {self.scheduler}: no Dask scheduler answers there ({kind}); a scheduler "
+                              f"listens on port {DEFAULT_PORT} unless told otherwise (its dashboard's port is "
+                              "another)")
 
     def _check_workers(self) -> None:
         import hpf_pin

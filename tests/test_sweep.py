@@ -334,3 +334,17 @@ def test_an_existing_table_needs_resume(tmp_path, capfd):
               ["results.csv exists", "--resume"])
     assert (out / "results.csv").read_text() == "run,point\n"
     assert sorted(p.name for p in out.iterdir()) == ["results.csv"]
+
+
+def test_a_scheduler_address_where_something_else_listens(tmp_path, capfd):
+    """A port that accepts connections but speaks no Dask (a dashboard, a web server): one line, in seconds."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+        capfd.readouterr()
+        t0 = time.perf_counter()
+        _one_line(main(["sweep", PAPER, "--set", "controller.K_fp=1,2", *FAST, "--scheduler", address,
+                        "--out", str(tmp_path / "o")]), capfd, [f"--scheduler: {address}: no Dask scheduler answers"])
+        assert time.perf_counter() - t0 < 15
+    assert not (tmp_path / "o" / "results.csv").exists()
