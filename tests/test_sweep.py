@@ -158,34 +158,41 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait(timeout=10)
 
 
-@pytest.fixture
-def scheduler(tmp_path):
-    """``dask scheduler`` and ``dask worker --nworkers 2 --nthreads 1`` on a free local port, importing this
-    tree's hpf_pin (as a cluster would have the package installed); stopped at the end."""
+@contextlib.contextmanager
+def dask_cluster(tmp: Path, pythonpath: Path, nworkers: int = 2):
+    """``dask scheduler`` and ``dask worker --nworkers N --nthreads 1`` on a free local port, the workers
+    importing hpf_pin from ``pythonpath`` (as a cluster would have the package installed); stopped at the end."""
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env = {**os.environ, "PYTHONPATH": str(pythonpath)}
     bin_dir = Path(sys.executable).parent
     procs = []
-    log = open(tmp_path / "dask.log", "wb")
+    log = open(tmp / "dask.log", "wb")
     try:
         procs.append(subprocess.Popen(
             [str(bin_dir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-            env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
+            env=env, cwd=tmp, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
         deadline = time.monotonic() + 30
         while not _listening(port):
-            assert procs[0].poll() is None, (tmp_path / "dask.log").read_text()
+            assert procs[0].poll() is None, (tmp / "dask.log").read_text()
             assert time.monotonic() < deadline, "the scheduler did not start"
             time.sleep(0.1)
         procs.append(subprocess.Popen(
-            [str(bin_dir / "dask"), "worker", address, "--nworkers", "2", "--nthreads", "1", "--no-dashboard",
-             "--local-directory", str(tmp_path / "scratch")],
-            env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
+            [str(bin_dir / "dask"), "worker", address, "--nworkers", str(nworkers), "--nthreads", "1",
+             "--no-dashboard", "--local-directory", str(tmp / "scratch")],
+            env=env, cwd=tmp, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
         yield address
     finally:
         for p in reversed(procs):
             _stop(p)
         log.close()
+
+
+@pytest.fixture
+def scheduler(tmp_path):
+    """A local Dask cluster of 2 worker processes running this tree's hpf_pin."""
+    with dask_cluster(tmp_path, ROOT) as address:
+        yield address
 
 
 def test_the_same_sweep_on_a_scheduler(grid, scheduler, tmp_path, monkeypatch):
@@ -347,4 +354,16 @@ def test_a_scheduler_address_where_something_else_listens(tmp_path, capfd):
         _one_line(main(["sweep", PAPER, "--set", "controller.K_fp=1,2", *FAST, "--scheduler", address,
                         "--out", str(tmp_path / "o")]), capfd, [f"--scheduler: {address}: no Dask scheduler answers"])
         assert time.perf_counter() - t0 < 15
+    assert not (tmp_path / "o" / "results.csv").exists()
+
+
+def test_a_worker_with_another_hpf_pin_is_refused(tmp_path, capfd):
+    fake = tmp_path / "site" / "hpf_pin"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text('__version__ = "0.0.0+other"\n')
+    with dask_cluster(tmp_path, tmp_path / "site", nworkers=1) as address:
+        capfd.readouterr()
+        _one_line(main(["sweep", PAPER, "--set", "controller.K_fp=1,2", *FAST, "--scheduler", address,
+                        "--out", str(tmp_path / "o")]), capfd,
+                  [f"--scheduler: {address}: worker ", "has hpf_pin 0.0.0+other", "install the same version"])
     assert not (tmp_path / "o" / "results.csv").exists()
