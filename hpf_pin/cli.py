@@ -390,6 +390,10 @@ def _cmd_sweep(args) -> int:
     if (out / "results.csv").is_file() and not args.resume:
         raise ConfigError(f"--out: {out / 'results.csv'} exists (a study ran there); pass --resume to continue it, "
                           "or choose another --out")
+    if args.resume:
+        from .study.table import check_resumable
+
+        check_resumable(out, study.fields)
     engine = _engine(args)
     with engine:  # a scheduler that cannot be reached is one error line, before any other
         print(f"hpf-pin: sweep {study.name}: {study.size} runs ({len(study.runs)} runs x {len(study.points())} grid "

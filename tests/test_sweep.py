@@ -132,6 +132,16 @@ def test_resume_reruns_nothing_then_only_a_torn_row(grid, tmp_path):
     assert set(by_id(after)) == set(by_id(before))
 
 
+def test_resume_with_other_fields_is_one_line(grid, tmp_path, capfd):
+    out = tmp_path / "out"
+    shutil.copytree(grid, out)
+    data = (out / "results.csv").read_bytes()
+    capfd.readouterr()
+    _one_line(main(["sweep", PAPER, "--set", "controller.K_fp=50,100", *FAST, "--workers", "2", "--out", str(out),
+                    "--resume"]), capfd, ["--resume: ", "has other columns than this study's"])
+    assert (out / "results.csv").read_bytes() == data
+
+
 # ------------------------------------------------------------------ on a Dask scheduler
 def _free_port() -> int:
     with socket.socket() as s:

@@ -18,7 +18,7 @@ from typing import Iterable, Optional, Sequence
 from ..errors import ConfigError
 from .worker import METRICS
 
-__all__ = ["ResultsTable", "columns", "read_rows"]
+__all__ = ["ResultsTable", "columns", "read_rows", "check_resumable"]
 
 
 def columns(fields: Sequence[str]) -> list[str]:
@@ -57,6 +57,20 @@ def read_rows(path: Path) -> tuple[list[str], list[dict]]:
     return header, rows
 
 
+def _check_header(path: Path, header: list[str], want: list[str]) -> None:
+    if header != want:
+        raise ConfigError(f"--resume: {path} has other columns than this study's (another study ran there, or it "
+                          "swept other fields); choose another --out")
+
+
+def check_resumable(out: Path, fields: Sequence[str]) -> None:
+    """ConfigError now (before an engine starts) if out/results.csv exists with other columns than a study of
+    ``fields`` writes."""
+    path = Path(out) / "results.csv"
+    if path.is_file() and path.stat().st_size > 0:
+        _check_header(path, read_rows(path)[0], columns(fields))
+
+
 class ResultsTable:
     """``results.csv`` in ``out``: opened new, or (``resume``) continued after its whole rows."""
 
@@ -71,9 +85,7 @@ class ResultsTable:
                               "or choose another --out")
         if exists:
             header, rows = read_rows(self.path)
-            if header != self.columns:
-                raise ConfigError(f"--resume: {self.path} has other columns than this study's (another study ran "
-                                  "there); choose another --out")
+            _check_header(self.path, header, self.columns)
             self._truncate_torn()
             self.rows = rows
             self.done = {r["run_id"] for r in rows if r.get("status") in ("ok", "diverged", "failed")}
