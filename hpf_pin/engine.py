@@ -9,6 +9,7 @@ package and its arguments; it returns a plain result, and catches its own errors
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import logging
 import os
@@ -24,6 +25,8 @@ __all__ = ["Engine", "default_workers", "check_scheduler_address", "stop_check"]
 
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ws|wss)://[^\s/]+(:\d{1,5})?$")
 CONNECT_TIMEOUT = 20.0  # [s] to reach a scheduler and see a worker
+PROBE_TIMEOUT = 5.0  # [s] to open a TCP connection to the scheduler's port
+DEFAULT_PORT = 8786  # a Dask scheduler's
 
 
 def default_workers() -> int:
@@ -42,6 +45,24 @@ def check_scheduler_address(address: str) -> str:
     if not _ADDRESS.match(text):
         raise ConfigError(f"--scheduler: {address!r}: expected a Dask scheduler address such as tcp://10.0.0.5:8786")
     return text
+
+
+async def _identity(address: str) -> str:
+    """What answers Dask's ``identity`` at ``address`` ("Scheduler" for a scheduler), or why nothing does."""
+    from distributed.comm import connect
+
+    try:
+        comm = await asyncio.wait_for(connect(address, timeout=PROBE_TIMEOUT), PROBE_TIMEOUT)
+    except Exception as exc:  # noqa: BLE001  (a timeout, a refused or reset connection, a garbled handshake)
+        return f"no Dask handshake in {PROBE_TIMEOUT:g} s" if isinstance(exc, TimeoutError) else type(exc).__name__
+    try:
+        await asyncio.wait_for(comm.write({"op": "identity"}), PROBE_TIMEOUT)
+        reply = await asyncio.wait_for(comm.read(), PROBE_TIMEOUT)
+    except Exception as exc:  # noqa: BLE001
+        return f"no reply to Dask's identity ({type(exc).__name__})"
+    finally:
+        comm.abort()
+    return str(reply.get("type")) if isinstance(reply, dict) else f"a reply of type {type(reply).__name__}"
 
 
 def _hpf_pin_version() -> str:
@@ -107,14 +128,18 @@ class Engine:
             logging.getLogger(name).setLevel(quiet)
         if self.scheduler is None:
             n = self.requested or default_workers()
+            # no dashboard; the scheduler's HTTP routes on a free port (on 8787, the default, a second cluster
+            # would warn that the port is taken)
             with _workers_ignore_sigint():  # Ctrl-C reaches the runs through stop(), not by killing the workers
-                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                                             silence_logs=quiet)
             self.client = Client(self.cluster, set_as_default=False)
             return
+        self._probe()
         try:
             self.client = Client(self.scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
-        except (OSError, TimeoutError) as exc:
+        except Exception as exc:  # noqa: BLE001  (OSError, TimeoutError; MemoryError etc. from a non-Dask peer)
             raise ConfigError(f"--scheduler: {self.scheduler}: cannot reach a Dask scheduler there "
                               f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}); start one with "
                               "`dask scheduler` (see the README)") from None
@@ -125,6 +150,33 @@ class Engine:
             raise ConfigError(f"--scheduler: {self.scheduler}: the scheduler has no workers after "
                               f"{CONNECT_TIMEOUT:g} s; start some with `dask worker {self.scheduler}`") from None
         self._check_workers()
+
+    def _probe(self) -> None:
+        """A tcp:// address where nothing listens fails now (Dask's Client would retry for CONNECT_TIMEOUT)."""
+        import socket
+
+        scheme, _, rest = self.scheduler.partition("://")
+        if scheme != "tcp":
+            return
+        host, sep, port = rest.rpartition(":")
+        if not sep or not port.isdigit():
+            host, port = rest, str(DEFAULT_PORT)
+        try:
+            socket.create_connection((host.strip("[]"), int(port)), timeout=PROBE_TIMEOUT).close()
+        except OSError as exc:
+            why = exc.strerror or str(exc) or type(exc).__name__
+            raise ConfigError(f"--scheduler: {self.scheduler}: cannot reach a Dask scheduler there ({why}); start one "
+                              "with `dask scheduler` (see the README)") from None
+        # something listens; a peer that is not a Dask scheduler (its dashboard's port, a web server) would
+        # hold Dask's Client in its handshake for good
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(1) as pool:  # a fresh event loop, whatever this thread runs
+            kind = pool.submit(asyncio.run, _identity(self.scheduler)).result()
+        if kind != "Scheduler":
+            raise ConfigError(f"--scheduler: {self.scheduler}: no Dask scheduler answers there ({kind}); a scheduler "
+                              f"listens on port {DEFAULT_PORT} unless told otherwise (its dashboard's port is "
+                              "another)")
 
     def _check_workers(self) -> None:
         import hpf_pin
