@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from hpf_pin.cli import main
 from hpf_pin.study.worker import METRICS
@@ -297,6 +298,22 @@ def test_a_matrix_entry_field(tmp_path):
     assert len({r["run_id"] for r in rows}) == 2 and len({r["rms_force_error_full"] for r in rows}) == 2
 
 
+def test_an_off_diagonal_entry_keeps_the_matrix_symmetric(tmp_path):
+    """controller.K_d.0.1 of a symmetric K_d sets K_d.1.0 too (K_d must stay SPD), and the runs use it."""
+    (tmp_path / "kd.yaml").write_text(f"extends: {os.path.relpath(PAPER, tmp_path)}\n"
+                                      "controller: {K_d: [[200, 0], [0, 200]]}\n")
+    rc, stdout = sweep(str(tmp_path / "kd.yaml"), "--set", "controller.K_d.0.1=0,40", *FAST, "--workers", "2",
+                       "--out", str(tmp_path / "o"), "--keep-logs")
+    assert rc == 0 and "2 ok" in stdout, stdout
+    _, rows = table(tmp_path / "o")
+    assert sorted(float(r["controller.K_d.0.1"]) for r in rows) == [0, 40]
+    assert len({r["rms_force_error_full"] for r in rows}) == 2
+    for r in rows:
+        saved = yaml.safe_load((tmp_path / "o" / "runs" / f"{r['run']}-{r['run_id']}" / "config.yaml").read_text())
+        K_d = np.array(saved["controller"]["K_d"], dtype=float)
+        assert K_d[0, 1] == K_d[1, 0] == float(r["controller.K_d.0.1"]) and K_d[0, 0] == K_d[1, 1] == 200
+
+
 # ------------------------------------------------------------------ bad sweep specs
 def _kd_matrix(tmp: Path) -> str:
     (tmp / "kd.yaml").write_text(f"extends: {os.path.relpath(PAPER, tmp)}\ncontroller: {{K_d: [[200, 0], [0, 200]]}}\n")
@@ -314,7 +331,7 @@ BAD = [
     ("not-a-number", ["--set", "controller.K_fp=abc"], ["controller.K_fp: 'abc'"]),
     ("index-out-of-range", ["--set", "plant.viscous.5=1"], ["plant.viscous.5: index 5 is out of range"]),
     ("index-into-scalar", ["--set", "controller.K_d.0.1=5"], ["controller.K_d is a scalar"]),
-    ("asymmetric-matrix", lambda t: [_kd_matrix(t), "--set", "controller.K_d.0.1=20"], ["must be symmetric"]),
+    ("matrix-not-spd", lambda t: [_kd_matrix(t), "--set", "controller.K_d.0.1=500"], ["controller.K_d"]),
     ("set-and-sampled", ["--set", "controller.K_fp=1,2", "--sample", "controller.K_fp=uniform(1,2)"],
      ["both swept and sampled"]),
     ("samples-without-sample", ["--set", "controller.K_fp=1,2", "--samples", "3"], ["--samples: 3: nothing to"]),

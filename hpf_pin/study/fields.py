@@ -65,9 +65,28 @@ def get_path(data: Any, path: str, option: str = "--set") -> Any:
     return node
 
 
+def _symmetric(node: Any) -> bool:
+    """A square list of lists equal to its transpose."""
+    return (isinstance(node, list) and node and all(isinstance(r, list) and len(r) == len(node) for r in node)
+            and all(node[i][j] == node[j][i] for i in range(len(node)) for j in range(i)))
+
+
 def set_path(data: dict, path: str, value: Any, option: str = "--set") -> None:
-    """Set ``path`` in ``data`` to ``value`` in place (mappings on the way are created)."""
+    """Set ``path`` in ``data`` to ``value`` in place (mappings on the way are created). An off-diagonal
+    entry ``M.i.j`` of a symmetric matrix sets ``M.j.i`` too, so the matrix stays symmetric (a gain
+    such as K_d must be)."""
     parts = split_path(path, option)
+    if len(parts) > 2 and parts[-1].isdigit() and parts[-2].isdigit() and parts[-1] != parts[-2]:
+        try:
+            matrix = get_path(data, ".".join(parts[:-2]), option)
+        except ConfigError:
+            matrix = None
+        if _symmetric(matrix) and max(int(parts[-1]), int(parts[-2])) < len(matrix):
+            _set_parts(data, path, parts[:-2] + [parts[-1], parts[-2]], value, option)
+    _set_parts(data, path, parts, value, option)
+
+
+def _set_parts(data: dict, path: str, parts: list[str], value: Any, option: str) -> None:
     node = data
     for k, part in enumerate(parts):
         last = k == len(parts) - 1
