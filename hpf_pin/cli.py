@@ -299,37 +299,25 @@ MAX_WORKERS = 256
 MAX_TRIALS = 1_000_000
 
 
-def _trials(text: str) -> int:
-    """A count of runs, trials or draws, 1 to MAX_TRIALS (an argparse type)."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; expected 1 to {MAX_TRIALS}") from None
-    if not 1 <= n <= MAX_TRIALS:
-        raise argparse.ArgumentTypeError(f"{n}: expected a whole number from 1 to {MAX_TRIALS}")
-    return n
+def _whole(lo: int, hi: int, what: str = "a whole number", shown: str = ""):
+    """An argparse type: a whole number from lo to hi (``shown``: how hi is written in the messages)."""
+    top = shown or str(hi)
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; expected {lo} to {top}") from None
+        if not lo <= n <= hi:
+            raise argparse.ArgumentTypeError(f"{n}: expected {what} from {lo} to {top}")
+        return n
+
+    return parse
 
 
-def _seed(text: str) -> int:
-    """A seed, 0 to 2**63 - 1 (an argparse type)."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; expected 0 to 2**63 - 1") from None
-    if not 0 <= n < 2**63:
-        raise argparse.ArgumentTypeError(f"{n}: expected a whole number from 0 to 2**63 - 1")
-    return n
-
-
-def _workers(text: str) -> int:
-    """A count of worker processes, 1 to MAX_WORKERS (an argparse type)."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; expected 1 to {MAX_WORKERS}") from None
-    if not 1 <= n <= MAX_WORKERS:
-        raise argparse.ArgumentTypeError(f"{n}: expected a number of processes from 1 to {MAX_WORKERS}")
-    return n
+_trials = _whole(1, MAX_TRIALS)  # runs, trials or draws
+_seed = _whole(0, 2**63 - 1, shown="2**63 - 1")
+_workers = _whole(1, MAX_WORKERS, "a number of processes")
 
 
 def _cmd_compare(args) -> int:
