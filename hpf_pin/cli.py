@@ -446,6 +446,9 @@ def _cmd_sweep(args) -> int:
               f"points x {max(1, study.samples)} samples) on {engine.describe()}", file=sys.stderr, flush=True)
         res = run_sweep(study, out, engine, resume=args.resume, keep_logs=args.keep_logs,
                         progress=not args.no_progress)
+    if not any(f.suffix == ".parquet" for f in res.files):
+        _say("warning", "results.parquet not written: pyarrow is not installed (pip install 'hpf_pin[study]'); "
+                        "results.csv has every row")
     print(f"{res.done} runs in {res.elapsed_s:.1f} s: {res.ok} ok, {res.diverged} diverged, {res.failed} failed"
           + (f"; {res.skipped} skipped (already in the table, or repeating another run's config)" if res.skipped
              else ""))

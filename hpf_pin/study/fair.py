@@ -18,6 +18,9 @@ __all__ = ["comparison_tunings", "tune_comparison", "tuning_markdown"]
 
 def comparison_tunings(cmp, trials: int, seed: int = 0, command: str = "") -> list[Tuning]:
     """The Tuning of every run of a ComparisonConfig (its bad input raised here, before anything runs)."""
+    from .tune import require_optuna
+
+    require_optuna()
     return [tuning_for(cfg, (), trials, seed, source=f"{cmp.name} (run {cfg.name!r})", command=command,
                        allow_empty=True) for cfg in cmp.scenarios]
 

@@ -195,6 +195,7 @@ def load_tuning(path, specs: Sequence[str] = (), trials: int = 32, seed: int = 0
     """Read the scenario to tune and the --param specs; every bad input is a ConfigError, before any runs."""
     from ..config import parse_config, read_config_data
 
+    require_optuna()
     overrides = {"simulation.duration": duration} if duration is not None else None
     path, data = read_config_data(path, overrides)
     source = str(path)
@@ -305,6 +306,15 @@ def _trial_row(number: int, values: dict, row: dict) -> dict:
     return {"number": number, "values": values, "J": objective(row), "status": status,
             **{k: row.get(k) for k in _METRICS}, "wall_time_s": row.get("wall_time_s"),
             "run_id": row.get("run_id"), "error": row.get("error") or row.get("diverged") or ""}
+
+
+def require_optuna() -> None:
+    """ConfigError unless Optuna imports (it is in the ``study`` extra, which scripts/setup.sh installs)."""
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        raise ConfigError("hpf-pin tune and compare --tune need Optuna, which is not installed: "
+                          "pip install 'hpf_pin[study]' (scripts/setup.sh installs it)") from None
 
 
 def startup_trials(trials: int) -> int:
