@@ -98,7 +98,8 @@ def test_a_signal_keeps_the_partial_log_and_exits_non_zero(tmp_path, sig, status
     env = dict(os.environ, PYTHONPATH=str(CONFIGS.parent))
     p = subprocess.Popen([sys.executable, "-m", "hpf_pin.cli", "run", _short_config(tmp_path, duration=600.0),
                           "--no-progress", "--no-figure", "--no-check", "--out", str(out)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as in a terminal
     try:
         for line in p.stderr:
             if line.startswith("hpf-pin: running"):
