@@ -482,8 +482,8 @@ def run_mappings(data: dict, source: str = "config") -> list[tuple[str, dict]]:
 
 def _no_sweep(data, source: str) -> None:
     if isinstance(data, dict) and "sweep" in data:
-        raise ConfigError(f"{source}: sweep: this is a study config; run it with `hpf-pin sweep` (or `hpf-pin tune`), "
-                          "or remove its sweep: section")
+        raise ConfigError(f"{source}: sweep: this is a study config; run it with `hpf-pin sweep`, or remove its "
+                          "sweep: section")
 
 
 def parse_comparison(data: dict, base_dir: str | Path = ".", source: str = "config") -> ComparisonConfig:
