@@ -10,6 +10,7 @@ Columns: ``run``, ``point``, ``sample``, one per swept or drawn field (its dotte
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from pathlib import Path
@@ -19,6 +20,8 @@ from ..errors import ConfigError
 from .worker import METRICS
 
 __all__ = ["ResultsTable", "columns", "read_rows", "check_resumable"]
+
+_INTS = ("point", "sample", "seed", "steps", "torque_limit_steps")
 
 
 def columns(fields: Sequence[str]) -> list[str]:
@@ -43,15 +46,26 @@ def _cell(v) -> str:
     return str(v)
 
 
+def _whole_rows(text: str) -> str:
+    """The part of a CSV text up to the end of its last whole record: its last newline outside quotes (a
+    field such as an error message may hold newlines in quotes; a row torn inside one is not whole)."""
+    end = pos = 0
+    quoted = False
+    for piece in text.split("\n"):  # each piece but the last is followed by a newline
+        pos += len(piece) + 1
+        if piece.count('"') % 2:  # an escaped quote ("") counts twice
+            quoted = not quoted
+        if not quoted and pos <= len(text):
+            end = pos
+    return text[:end]
+
+
 def read_rows(path: Path) -> tuple[list[str], list[dict]]:
-    """(header, rows as str dicts) of a results.csv; a torn last line (no newline) is left out."""
-    text = path.read_text(encoding="utf-8")
-    if text and not text.endswith("\n"):
-        text = text[: text.rfind("\n") + 1]
-    lines = text.splitlines(keepends=True)
-    if not lines:
+    """(header, rows as str dicts) of a results.csv; a torn last row (no newline after it) is left out."""
+    text = _whole_rows(path.read_text(encoding="utf-8"))
+    if not text:
         return [], []
-    reader = csv.reader(lines)
+    reader = csv.reader(io.StringIO(text, newline=""))
     header = next(reader)
     rows = [dict(zip(header, r)) for r in reader if len(r) == len(header)]
     return header, rows
@@ -97,9 +111,9 @@ class ResultsTable:
         self._writer = csv.writer(self._file)
 
     def _truncate_torn(self) -> None:
-        """Cut a last line the interrupted study did not finish."""
+        """Cut a last row the interrupted study did not finish."""
         data = self.path.read_bytes()
-        cut = data.rfind(b"\n") + 1
+        cut = len(_whole_rows(data.decode("utf-8", errors="replace")).encode("utf-8", errors="replace"))
         if cut < len(data):
             with open(self.path, "r+b") as f:
                 f.truncate(cut)
@@ -134,9 +148,14 @@ class ResultsTable:
             return None
         from ..runfolder import replacing
 
-        strings = {c: __import__("pyarrow").string() for c in ("run", "status", "diverged", "error", "warnings",
-                                                                 "run_id")}
-        opts = pacsv.ConvertOptions(column_types=strings, strings_can_be_null=False)
+        import pyarrow as pa
+
+        # the fixed columns typed as they are (a column empty in every row would be inferred as null);
+        # the fields' types are inferred (numbers, or strings where a field mixes numbers and words)
+        types = {c: pa.string() for c in ("run", "status", "diverged", "error", "warnings", "run_id")}
+        types.update({c: pa.int64() for c in _INTS})
+        types.update({c: pa.float64() for c in METRICS + ["wall_time_s"] if c not in _INTS})
+        opts = pacsv.ConvertOptions(column_types=types, strings_can_be_null=False)
         table = pacsv.read_csv(self.path, convert_options=opts)
         out = self.path.with_suffix(".parquet")
         with replacing(out) as tmp:
