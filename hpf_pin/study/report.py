@@ -100,7 +100,7 @@ def summary_markdown(study, rows: list[dict]) -> str:
     reasons = defaultdict(int)
     for r in rows:
         if r.get("status") in ("diverged", "failed"):
-            why = str(r.get("diverged") or r.get("error") or "")
+            why = " ".join(str(r.get("diverged") or r.get("error") or "").split())  # one line of the list
             reasons[(r.get("status"), why[:160])] += 1
     if reasons:
         lines += ["", "Reasons:", ""]
