@@ -167,8 +167,18 @@ def _hash(data: Any) -> str:
 
 def run_id(cfg) -> str:
     """16 hex digits of the SHA-256 of a ScenarioConfig as validated (every default filled in, expressions
-    evaluated; its name, description and folder left out). ``auto`` gains are a function of the rest."""
-    return _hash(cfg.model_dump(mode="json", exclude={"name", "description", "base_dir"}))
+    evaluated; its name, description and folder left out). ``auto`` gains are a function of the rest. A
+    URDF given by path counts by its content, not by the path: the same arm has the same id wherever the
+    config is (moved, extended, an absolute path), and two URDFs at the same relative path do not."""
+    data = cfg.model_dump(mode="json", exclude={"name", "description", "base_dir"})
+    if data.get("robot", {}).get("urdf") is not None:
+        try:
+            digest = hashlib.sha256(cfg.urdf_path().read_bytes()).hexdigest()
+        except (OSError, HpfPinError):
+            digest = None
+        if digest is not None:
+            data["robot"]["urdf"] = f"sha256:{digest}"
+    return _hash(data)
 
 
 # ------------------------------------------------------------------ reading a study
