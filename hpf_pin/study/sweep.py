@@ -64,6 +64,7 @@ def run_sweep(study: Study, out: Path, engine, resume: bool = False, keep_logs: 
     logs = str(out.resolve() / "runs") if keep_logs else None  # absolute: a worker's cwd is not this one's
     t0 = time.perf_counter()
     bar = progress_bar(len(todo), progress, study.name)
+    failing = False  # an error of the loop is on its way out: a report failing after it must not replace it
     try:
         for _, row in engine.map_unordered(run_task, todo, logs, engine.stop_name):
             if row.get("status") == "interrupted":
@@ -77,9 +78,17 @@ def run_sweep(study: Study, out: Path, engine, resume: bool = False, keep_logs: 
     except KeyboardInterrupt:
         outcome.interrupted = True
         engine.stop()  # the runs in flight end too (on a shared cluster they would run on)
+    except BaseException:
+        failing = True
+        raise
     finally:
         bar.close()
         table.close()
         outcome.elapsed_s = time.perf_counter() - t0
-        outcome.files = [table.path] + write_reports(study, table, out)
+        try:
+            outcome.files = [table.path] + write_reports(study, table, out)
+        except Exception as exc:  # noqa: BLE001
+            if not failing:
+                raise
+            print(f"hpf-pin: warning: the reports were not written ({type(exc).__name__}: {exc})", file=log)
     return outcome

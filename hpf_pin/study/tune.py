@@ -18,10 +18,12 @@ give the same trials on every rerun; a different number of workers gives other t
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import re
 import shlex
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -358,6 +360,7 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
     running: dict = {}  # in flight, in the order they were asked
     bar = progress_bar(tuning.trials, progress, tuning.name)
     t0 = time.perf_counter()
+    failing = False
 
     def launch() -> None:
         trial = study.ask(dists)
@@ -389,13 +392,23 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
                 launch()
     except KeyboardInterrupt:
         outcome.interrupted = True
+    except BaseException:
+        failing = True  # this error goes out, not one of the outputs written after it
+        raise
     finally:
         if running:
-            engine.client.cancel(list(running), force=True)
+            with contextlib.suppress(Exception):
+                engine.client.cancel(list(running), force=True)
         bar.close()
         table.close()
         outcome.elapsed_s = time.perf_counter() - t0
-        outcome.files = [table.path] + _write_outputs(outcome, out)
+        try:
+            outcome.files = [table.path] + _write_outputs(outcome, out)
+        except Exception as exc:  # noqa: BLE001
+            if not failing:
+                raise
+            print(f"hpf-pin: warning: tuned.yaml and report.md were not written ({type(exc).__name__}: {exc})",
+                  file=sys.stderr)
     return outcome
 
 
