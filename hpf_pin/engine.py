@@ -114,7 +114,11 @@ class Engine:
 
     # ----------------------------------------------------------- lifetime
     def __enter__(self) -> "Engine":
-        self.start()
+        try:
+            self.start()
+        except BaseException:  # Ctrl-C or an error after the cluster started: __exit__ will not run
+            self.close()
+            raise
         return self
 
     def __exit__(self, *exc) -> None:
