@@ -146,9 +146,9 @@ class ResultsTable:
             import pyarrow.parquet as pq
         except ImportError:
             return None
-        from ..runfolder import replacing
-
         import pyarrow as pa
+
+        from ..runfolder import replacing
 
         # the fixed columns typed as they are (a column empty in every row would be inferred as null);
         # the fields' types are inferred (numbers, or strings where a field mixes numbers and words)

@@ -361,6 +361,7 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
     bar = progress_bar(tuning.trials, progress, tuning.name)
     t0 = time.perf_counter()
     failing = False
+    whole_start = all(_enqueueable(p) for p in tuning.params)
 
     def launch() -> None:
         trial = study.ask(dists)
@@ -379,7 +380,9 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
             if raw.get("status") == "interrupted":
                 raise KeyboardInterrupt
             row = _trial_row(trial.number, values, raw)
-            if math.isfinite(row["J"]):
+            # trial 0 ran the config as given; where Optuna could not hold a start value (an array field, a
+            # value outside an explicit choice) it sampled one, and J is not that value's
+            if math.isfinite(row["J"]) and (trial.number != 0 or whole_start):
                 study.tell(trial, row["J"])
             else:
                 study.tell(trial, state=TrialState.FAIL)
