@@ -266,3 +266,11 @@ def test_path_helpers_round_trip():
     data = {"a": {"b": [[1, 2], [2, 1]]}}
     assert with_values(data, {"a.b.0.1": 5})["a"]["b"] == [[1, 5], [5, 1]]
     assert data["a"]["b"] == [[1, 2], [2, 1]]
+
+
+def test_a_failed_rows_error_is_one_line():
+    from hpf_pin.study.spec import RunTask
+    from hpf_pin.study.worker import run_task
+
+    task = RunTask("a", 0, None, {}, None, {}, ".", "r0", error="config.yaml: 2 errors\n  plant.dt: too big")
+    assert run_task(task)["error"] == "config.yaml: 2 errors plant.dt: too big"

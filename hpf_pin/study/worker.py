@@ -40,7 +40,7 @@ def run_task(task, keep_logs: Optional[str] = None, stop: Optional[str] = None) 
     row = {"run": task.run, "point": task.point, "sample": task.sample, **task.values,
            "seed": task.seed, "run_id": task.run_id, "diverged": "", "error": "", "warnings": ""}
     if task.error is not None:
-        row.update(status="failed", error=task.error, wall_time_s=time.perf_counter() - t0)
+        row.update(status="failed", error=" ".join(task.error.split()), wall_time_s=time.perf_counter() - t0)
         return row
     try:
         row.update(_run(task, keep_logs, stop))
@@ -49,7 +49,7 @@ def run_task(task, keep_logs: Optional[str] = None, stop: Optional[str] = None) 
     except MemoryError:
         row.update(status="failed", error="out of memory")
     except Exception as exc:  # noqa: BLE001  (a bug's row, not the end of the study)
-        row.update(status="failed", error=f"internal error ({type(exc).__name__}: {exc})")
+        row.update(status="failed", error=" ".join(f"internal error ({type(exc).__name__}: {exc})".split()))
     row["objective"] = objective(row) if row["status"] == "ok" else None
     row["wall_time_s"] = time.perf_counter() - t0
     return row
