@@ -373,7 +373,12 @@ def _compare_tunings(args, cmp, out: Path) -> list:
         return []
     command = f"hpf-pin compare {args.config} --tune {args.tune}" + (
         f" --duration {args.duration:g}" if args.duration is not None else "")
-    tunings = comparison_tunings(cmp, args.tune, seed=0, command=command)
+    full = None
+    if args.duration is not None:  # each tuned.yaml gets its run's own duration back
+        from .config import load_comparison
+
+        full = [float(c.simulation.duration) for c in load_comparison(args.config).scenarios]
+    tunings = comparison_tunings(cmp, args.tune, seed=0, command=command, full_durations=full)
     for cfg in cmp.scenarios:
         writable_dir(out / "tune" / cfg.name, f"--out: tuning of run {cfg.name!r}")
         writable_dir(out / "tuned" / cfg.name, f"--out: tuned run {cfg.name!r}")

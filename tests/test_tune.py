@@ -57,8 +57,10 @@ def test_every_method_declares_its_main_gains():
 def test_tuned_config_beats_the_preset(tuned, seed):
     out = tuned[seed]
     J_start = J_of(PAPER, DURATION)
-    J_tuned = J_of(out / "tuned.yaml")  # its duration is the tuning's, 3 s
+    J_tuned = J_of(out / "tuned.yaml", DURATION)  # over the trials' 3 s
     assert J_tuned < J_start
+    assert load_config(out / "tuned.yaml").simulation.duration == 10.0  # the preset's own: --duration was the trials'
+
     with open(out / "trials.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 8 and {r["number"] for r in rows} == {str(k) for k in range(8)}

@@ -16,13 +16,15 @@ from .tune import TuneOutcome, Tuning, _num, run_tuning, tuning_for
 __all__ = ["comparison_tunings", "tune_comparison", "tuning_markdown"]
 
 
-def comparison_tunings(cmp, trials: int, seed: int = 0, command: str = "") -> list[Tuning]:
+def comparison_tunings(cmp, trials: int, seed: int = 0, command: str = "",
+                       full_durations: Optional[Sequence[float]] = None) -> list[Tuning]:
     """The Tuning of every run of a ComparisonConfig (its bad input raised here, before anything runs)."""
     from .tune import require_optuna
 
     require_optuna()
+    full = list(full_durations) if full_durations is not None else [None] * len(cmp.scenarios)
     return [tuning_for(cfg, (), trials, seed, source=f"{cmp.name} (run {cfg.name!r})", command=command,
-                       allow_empty=True) for cfg in cmp.scenarios]
+                       allow_empty=True, full_duration=d) for cfg, d in zip(cmp.scenarios, full)]
 
 
 def tune_comparison(cmp, tunings: Sequence[Tuning], out: Path, engine, progress: bool = True):

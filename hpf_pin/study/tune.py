@@ -90,6 +90,7 @@ class Tuning:
     trials: int
     seed: int
     command: str = ""
+    full_duration: Optional[float] = None  # [s] the config's own duration where --duration shortened the trials
 
     def describe(self) -> str:
         methods = f"{self.data['observer']['type']} + {self.data['controller']['type']}"
@@ -168,7 +169,7 @@ def _scenario_data(cfg) -> dict:
 
 
 def tuning_for(cfg, specs: Sequence[str] = (), trials: int = 32, seed: int = 0, source: str = "config",
-               command: str = "", allow_empty: bool = False) -> Tuning:
+               command: str = "", allow_empty: bool = False, full_duration: Optional[float] = None) -> Tuning:
     """The Tuning of a validated ScenarioConfig; ConfigError for a bad --param, before anything runs."""
     from ..config import parse_config
     from ..scenario import build_scenario
@@ -183,7 +184,7 @@ def tuning_for(cfg, specs: Sequence[str] = (), trials: int = 32, seed: int = 0, 
     if not params and not allow_empty:
         raise ConfigError(f"{source}: nothing to tune: {cfg.observer.type} + {cfg.controller.type} have no main "
                           "gains; give --param FIELD=DIST")
-    tuning = Tuning(cfg.name, source, str(cfg.base_dir), data, params, trials, seed, command)
+    tuning = Tuning(cfg.name, source, str(cfg.base_dir), data, params, trials, seed, command, full_duration)
     centre = {p.name: (p.dist.center() if p.base is None else 1.0) for p in params}
     try:
         build_scenario(parse_config(tuning.mapping(centre), cfg.base_dir, source=source))
@@ -208,7 +209,11 @@ def load_tuning(path, specs: Sequence[str] = (), trials: int = 32, seed: int = 0
     words = ["hpf-pin", "tune", source] + [f"--param={s}" for s in specs] + ["--trials", str(trials), "--seed",
                                                                            str(seed)]
     words += ["--duration", f"{duration:g}"] if duration is not None else []
-    return tuning_for(cfg, specs, trials, seed, source, " ".join(shlex.quote(w) for w in words))
+    full = None
+    if duration is not None:  # tuned.yaml gets the config's own duration back
+        _, own = read_config_data(path)
+        full = float(parse_config(own, path.resolve().parent, source=source).simulation.duration)
+    return tuning_for(cfg, specs, trials, seed, source, " ".join(shlex.quote(w) for w in words), full_duration=full)
 
 
 # ------------------------------------------------------------------ running
@@ -432,14 +437,20 @@ def tuned_yaml(outcome: TuneOutcome) -> str:
 
     t, s, b = outcome.tuning, outcome.start, outcome.best
     sim = build_scenario(outcome.best_config())
+    cfg, trial_s = sim.config, float(sim.config.simulation.duration)
+    if t.full_duration is not None and t.full_duration != trial_s:  # --duration was for the trials
+        cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"duration": t.full_duration})})
     head = [f"# hpf-pin tune: {t.name}, the best of {len(outcome.rows)} trials"
             + (f" (trial {b['number']})" if b else " (none finished with a finite J: the config as given)"),
             "# J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm (whole run)",
             f"# J before (the config as given): {_num(s['J'] if s else None)}; after: {_num(b['J'] if b else None)}"]
     if b is not None:
         head += [f"#   {p.field} = {_value_text(p, b['values'][p.name])}" for p in t.params]
+    if cfg is not sim.config:
+        head += [f"# the trials ran {trial_s:g} s (--duration); simulation.duration below is the config's own, "
+                 f"{t.full_duration:g} s"]
     head += [f"# {t.command}" if t.command else "#", ""]
-    return "\n".join(head) + _config_yaml(sim.config)
+    return "\n".join(head) + _config_yaml(cfg)
 
 
 def report_markdown(outcome: TuneOutcome) -> str:
