@@ -333,23 +333,24 @@ def _cmd_compare(args) -> int:
     late = _check_run(sims, args.duration is not None)
     out = writable_dir(args.out, "--out") if args.out else writable_dir(Path("runs") / cmp.name,
                                                                         "--out (default runs/<name>)")
-    for cfg in cmp.scenarios:
-        writable_dir(out / cfg.name, f"--out: run {cfg.name!r}")
-    tunings = _compare_tunings(args, cmp, out)  # [] without --tune; bad input raised before anything runs
-    names = ", ".join(c.name for c in cmp.scenarios)
-    for msg in late:
-        _say("warning", msg)
-    engine = _engine(args)
-    if engine.scheduler is None and engine.requested is None:
-        engine.requested = default_workers() if tunings else min(len(cmp.scenarios), default_workers())
-    with engine:
-        tuned = _tune_comparison(args, cmp, tunings, out, engine) if tunings else None
-        print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) on {engine.describe()}",
-              file=sys.stderr, flush=True)
-        entries = run_comparison(cmp, out, engine=engine)
-        print((out / "comparison.md").read_text())
-        if tuned is not None:
-            entries += _compare_tuned(args, cmp, tuned, tunings, entries, out, engine)
+    with _pruned_on_failure(out):  # a failure before the runs leaves no empty folders behind
+        for cfg in cmp.scenarios:
+            writable_dir(out / cfg.name, f"--out: run {cfg.name!r}")
+        tunings = _compare_tunings(args, cmp, out)  # [] without --tune; bad input raised before anything runs
+        names = ", ".join(c.name for c in cmp.scenarios)
+        for msg in late:
+            _say("warning", msg)
+        engine = _engine(args)
+        if engine.scheduler is None and engine.requested is None:
+            engine.requested = default_workers() if tunings else min(len(cmp.scenarios), default_workers())
+        with engine:
+            tuned = _tune_comparison(args, cmp, tunings, out, engine) if tunings else None
+            print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) on {engine.describe()}",
+                  file=sys.stderr, flush=True)
+            entries = run_comparison(cmp, out, engine=engine)
+            print((out / "comparison.md").read_text())
+            if tuned is not None:
+                entries += _compare_tuned(args, cmp, tuned, tunings, entries, out, engine)
     for e in entries:
         for msg in e.get("warnings") or []:
             _say("warning", f"{e['name']}: {msg}")
@@ -391,7 +392,7 @@ def _tune_comparison(args, cmp, tunings: list, out: Path, engine):
 
     print(f"hpf-pin: tuning {len(tunings)} runs of {cmp.name} with {args.tune} trials each on "
           f"{engine.describe()}", file=sys.stderr, flush=True)
-    return tune_comparison(cmp, tunings, out / "tune", engine, progress=True)
+    return tune_comparison(cmp, tunings, out / "tune", engine, progress=not args.no_progress)
 
 
 def _compare_tuned(args, cmp, tuned, tunings: list, entries: list, out: Path, engine) -> list:
@@ -420,6 +421,20 @@ def _engine(args):
     return Engine(workers=args.workers, scheduler=args.scheduler)
 
 
+@contextlib.contextmanager
+def _pruned_on_failure(out: Path) -> Iterator[None]:
+    """If the command fails, the output folders it made and left empty are removed again (never a file)."""
+    try:
+        yield
+    except BaseException:
+        import os
+
+        for folder, _, _ in sorted(os.walk(out), key=lambda w: -len(w[0])):
+            with contextlib.suppress(OSError):
+                os.rmdir(folder)  # only an empty folder goes
+        raise
+
+
 def _study_out(args, name: str, what: str) -> Path:
     from .guards import writable_dir
 
@@ -446,9 +461,9 @@ def _cmd_sweep(args) -> int:
 
         check_resumable(out, study.fields)
     engine = _engine(args)
-    with engine:  # a scheduler that cannot be reached is one error line, before any other
-        print(f"hpf-pin: sweep {study.name}: {study.size} runs ({len(study.runs)} runs x {len(study.points())} grid "
-              f"points x {max(1, study.samples)} samples) on {engine.describe()}", file=sys.stderr, flush=True)
+    with _pruned_on_failure(out), engine:  # a scheduler that cannot be reached is one error line, before any other
+        print(f"hpf-pin: sweep {study.name}: {study.size} runs ({study.plan()}) on {engine.describe()}",
+              file=sys.stderr, flush=True)
         res = run_sweep(study, out, engine, resume=args.resume, keep_logs=args.keep_logs,
                         progress=not args.no_progress)
     if not any(f.suffix == ".parquet" for f in res.files):
@@ -471,7 +486,7 @@ def _cmd_tune(args) -> int:
     tuning = load_tuning(args.config, args.param or (), trials=args.trials, seed=args.seed, duration=args.duration)
     out = _study_out(args, tuning.name, "tune")
     engine = _engine(args)
-    with engine:
+    with _pruned_on_failure(out), engine:
         print(f"hpf-pin: tune {tuning.name}: {tuning.trials} trials of {tuning.describe()} on {engine.describe()}",
               file=sys.stderr, flush=True)
         res = run_tuning(tuning, out, engine, progress=not args.no_progress)
@@ -555,6 +570,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--tune", type=_trials, metavar="N",
                    help="first tune every run with the same budget of N trials (its observer's and controller's "
                         "main gains, objective J), then compare the runs as configured and as tuned")
+    c.add_argument("--no-progress", action="store_true", help="no progress bars (of --tune)")
     c.set_defaults(func=_cmd_compare)
 
     w = sub.add_parser("sweep", help="run a study: a config crossed with a grid of values and Monte-Carlo draws")

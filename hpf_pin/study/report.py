@@ -86,7 +86,7 @@ def summary_markdown(study, rows: list[dict]) -> str:
     """summary.md of a study's rows."""
     grid = list(study.grid)
     lines = [f"# Study {study.name}", "", f"Config `{study.source}`; {study.size} runs planned "
-             f"({len(study.runs)} runs x {len(study.points())} grid points x {max(1, study.samples)} samples), "
+             f"({study.plan()}), "
              f"{len(rows)} in the table; seed {study.seed}.", ""]
     if study.grid:
         lines += ["Grid: " + "; ".join(f"`{f}` in {study.grid[f]}" for f in grid), ""]
@@ -127,7 +127,14 @@ def summary_markdown(study, rows: list[dict]) -> str:
     groups = defaultdict(list)
     for r in rows:
         groups[(r.get("run"), _point_key(r, grid))].append(r)
-    for (name, key), rs in sorted(groups.items(), key=lambda x: (str(x[0][0]), x[0][1])):
+    order = {name: k for k, (name, _) in enumerate(study.runs)}
+
+    def in_study_order(item):  # runs as the config lists them, grid points as the grid gives them
+        (name, _), rs = item
+        point = rs[0].get("point")
+        return (order.get(name, len(order)), str(name), point if isinstance(point, int) else 0)
+
+    for (name, key), rs in sorted(groups.items(), key=in_study_order):
         cells = [str(name)] + list(key) + [f"{sum(r.get('status') == 'ok' for r in rs)}/{len(rs)}"]
         for col, (_, _, scale) in shown.items():
             xs = [_num(r.get(col)) for r in rs if r.get("status") == "ok"]

@@ -88,6 +88,17 @@ class Study:
         return {f: d.draw(np.random.default_rng([self.seed, k, zlib.crc32(f.encode())]))
                 for f, d in self.sample.items()}
 
+    def plan(self) -> str:
+        """``3 configured runs x 4 grid points x 40 draws``, in words."""
+        def n(k: int, one: str, many: str) -> str:
+            return f"{k} {one if k == 1 else many}"
+
+        parts = [n(len(self.runs), "configured run", "configured runs"), n(len(self.points()), "grid point",
+                                                                         "grid points")]
+        if self.sample:
+            parts.append(n(self.samples, "draw", "draws"))
+        return " x ".join(parts)
+
     @property
     def size(self) -> int:
         return len(self.runs) * len(self.points()) * max(1, self.samples if self.sample else 1)
