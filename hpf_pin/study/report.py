@@ -167,19 +167,43 @@ def figure(study, rows: list[dict], path: Path) -> Optional[Path]:
     for j, f in enumerate(fields):
         for i, col in enumerate(metrics):
             _panel(axes[i][j], study, rows, f, col, shown[col], colours, markers, legend=(i == 0 and j == 0))
-    fig.suptitle(f"{study.name}: metrics against the swept fields "
-                 f"({'median and min-max over samples' if study.sample and study.grid else 'one point per run'})",
-                 fontsize=10)
-    fig.tight_layout()
+    import textwrap
+
+    width = 4.2 * len(fields) + 1  # [in]
+    title = textwrap.fill(f"{study.name}: {_what_is_plotted(study)}", width=int(11 * width))
+    fig.suptitle(title, fontsize=10)
+    top = 1 - (0.15 + 0.17 * title.count("\n") + 0.17) / (3.0 * len(metrics))  # the title's lines, in figure height
+    fig.tight_layout(rect=(0, 0, 1, top), w_pad=1.5)  # y labels clear of the next column
     with replacing(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
 
 
+def _what_is_plotted(study) -> str:
+    """The figure's title: what a point and a band are."""
+    grid_words = ("lines: the median over the draws and the other grid fields' values; bands: their min-max"
+                  if study.sample or len(study.grid) > 1 else "one point per run")
+    if study.grid and study.sample:
+        return f"grid fields, {grid_words}; drawn fields, one dot per run"
+    if study.grid:
+        return f"metrics against the grid fields, {grid_words}"
+    return "metrics against the drawn fields, one dot per run"
+
+
+def _log_x(study, f: str, xs: list) -> bool:
+    """A log x axis: a loguniform draw, or positive grid values spanning a factor of 20 or more."""
+    if f in study.sample:
+        return study.sample[f].kind == "loguniform"
+    xs = [x for x in xs if x is not None]
+    return bool(xs) and min(xs) > 0 and max(xs) / min(xs) >= 20
+
+
 def _panel(ax, study, rows: list[dict], f: str, col: str, spec: tuple, colours, markers, legend: bool) -> None:
     """One metric against one field: per run, the median over samples with its min-max band (a grid field)
     or a dot per run (a drawn field); runs that diverged or failed as crosses along the bottom."""
+    from matplotlib.ticker import NullFormatter
+
     label, unit, scale = spec
     plotted: list[float] = []
     for k, (name, _) in enumerate(study.runs):
@@ -207,6 +231,10 @@ def _panel(ax, study, rows: list[dict], f: str, col: str, spec: tuple, colours, 
     ax.set_ylabel(f"{label} [{unit}]" + (", log scale" if plotted and min(plotted) > 0 else ""))
     if plotted and min(plotted) > 0:
         ax.set_yscale("log")
+        if max(plotted) / min(plotted) >= 10:  # labels at the decades only, in one style
+            ax.yaxis.set_minor_formatter(NullFormatter())
+    if _log_x(study, f, [_num(r.get(f)) for r in rows]):
+        ax.set_xscale("log")
     ax.grid(True, alpha=0.3, which="both")
     if legend and ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, loc="best")
