@@ -214,7 +214,7 @@ def _count(value: Any, what: str, lo: int, hi: int) -> int:
 
 def _grid(sec: dict, sets: Sequence[str], source: str) -> dict[str, list]:
     grid: dict[str, list] = {}
-    yaml_set = sec.get("set") or {}
+    yaml_set = {} if sec.get("set") is None else sec["set"]
     if not isinstance(yaml_set, dict):
         raise ConfigError(f"{source}: sweep.set: expected a mapping of field: [values], got {type(yaml_set).__name__}")
     for f, values in yaml_set.items():
@@ -231,7 +231,7 @@ def _grid(sec: dict, sets: Sequence[str], source: str) -> dict[str, list]:
 
 def _distributions(sec: dict, samples: Sequence[str], source: str) -> dict[str, Distribution]:
     out: dict[str, Distribution] = {}
-    yaml_sample = sec.get("sample") or {}
+    yaml_sample = {} if sec.get("sample") is None else sec["sample"]
     if not isinstance(yaml_sample, dict):
         raise ConfigError(f"{source}: sweep.sample: expected a mapping of field: distribution, "
                           f"got {type(yaml_sample).__name__}")
@@ -264,6 +264,9 @@ def load_study(path: str | Path, sets: Sequence[str] = (), samples: Sequence[str
     count = n if n is not None else sec.get("samples", 10 if dists else 0)
     count = _count(count, "--samples" if n is not None else f"{source}: sweep.samples", 1 if dists else 0,
                    MAX_SAMPLES)
+    if n is None and not dists and sec.get("samples") is not None:
+        raise ConfigError(f"{source}: sweep.samples: {sec['samples']!r}: nothing to sample; give sweep.sample: "
+                          "(or --sample FIELD=DIST)")
     if n is not None and not dists:
         raise ConfigError(f"--samples: {n}: nothing to sample; give --sample FIELD=DIST (or sweep.sample:)")
     the_seed = _count(seed if seed is not None else sec.get("seed", 0),
