@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
+import json
 import math
 import os
 import shutil
@@ -224,6 +225,25 @@ def test_the_same_sweep_on_a_scheduler(grid, scheduler, tmp_path, monkeypatch):
     logs = sorted(p.name for p in (out / "runs").iterdir())  # --keep-logs: written by the workers
     assert logs == sorted(f"paper_two_link-{r['run_id']}" for r in rows)
     assert all((out / "runs" / name / "log.npz").is_file() for name in logs)
+
+
+def test_compare_and_tune_on_a_scheduler(scheduler, tmp_path):
+    """compare and tune run on the same engine: the cluster at --scheduler."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        rc = main(["compare", str(CONFIGS / "paper_case1.yaml"), "--duration", "1", "--scheduler", scheduler,
+                   "--out", str(tmp_path / "cmp")])
+    assert rc == 0
+    entries = json.loads((tmp_path / "cmp" / "comparison.json").read_text())
+    assert sorted(e["name"] for e in entries) == ["HGO+IHPFC", "HGO+NNBRHFPC", "NNO+HPFTC"]
+    assert all(e["steps"] == 1000 and not e["diverged"] for e in entries)
+    with contextlib.redirect_stdout(io.StringIO()):
+        rc = main(["tune", PAPER, "--trials", "3", "--duration", "1", "--scheduler", scheduler, "--no-progress",
+                   "--out", str(tmp_path / "tune")])
+    assert rc == 0
+    with open(tmp_path / "tune" / "trials.csv", newline="") as f:
+        trials = list(csv.DictReader(f))
+    assert sorted(int(t["number"]) for t in trials) == [0, 1, 2] and all(t["status"] == "ok" for t in trials)
+    assert (tmp_path / "tune" / "tuned.yaml").is_file()
 
 
 def test_a_sweep_section(tmp_path):
