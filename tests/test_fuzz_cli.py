@@ -21,7 +21,7 @@ from hpf_pin.cli import main
 
 from .conftest import CONFIGS, TWO_LINK
 
-CLI_EXAMPLES = 60
+CLI_EXAMPLES = 80
 
 
 @pytest.fixture(scope="module")
@@ -55,6 +55,9 @@ def _bases(p) -> list[tuple[list[str], list[str], list[str]]]:
         (["compare", str(p / "cmp.yaml")], ["--workers", "1", "--out", str(p / "cmp_out")], []),
         (["view", str(p / "saved")], ["--fps", "30"], ["--html", str(p / "page.html")]),
         (["init", str(TWO_LINK)], ["--out", str(p / "init.yaml"), "--overwrite"], []),
+        (["sweep", cfg], ["--set", "controller.K_fp=50,60", "--workers", "1", "--no-progress", "--out",
+                          str(p / "sweep_out")], []),
+        (["tune", cfg], ["--trials", "2", "--workers", "1", "--no-progress", "--out", str(p / "tune_out")], []),
     ]
 
 
@@ -64,7 +67,11 @@ def _pool(p) -> list[str]:
             "0.02", "1e9", "1e-9", "nan", "inf", "-inf", "x", "", " ", "\x00", "/proc/hpf/x", "../../x",
             str(p / "file.txt"), str(p / "dir"), str(p / "file.txt" / "sub"), str(p / "c.yaml"), str(p / "cmp.yaml"),
             str(p / "saved"), str(p / "missing.yaml"), str(TWO_LINK), "ee", "tool0", "run", "inspect", "compare",
-            "init", "1" * 400, "é", "--duration=0", "--workers=-1", "--fps=0"]
+            "init", "1" * 400, "é", "--duration=0", "--workers=-1", "--fps=0",
+            "--set", "--sample", "--samples", "--seed", "--resume", "--keep-logs", "--scheduler", "--trials",
+            "--param", "--tune", "tcp://127.0.0.1:1", "controller.K_fp=", "controller.K_fp=uniform(1,2)",
+            "controller.K_fp=uniform(2,1)", "x=gauss(1,2)", "plant.viscous.9=1", "controller.K_d.0.1=5",
+            "nominal.links.link1.mass=choice(-1,8)", "runs=1", "sweep", "tune"]
 
 
 @st.composite
