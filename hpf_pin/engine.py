@@ -65,6 +65,28 @@ async def _identity(address: str) -> str:
     return str(reply.get("type")) if isinstance(reply, dict) else f"a reply of type {type(reply).__name__}"
 
 
+WORKER_BYTES = 400 * 2**20  # memory of one worker process with hpf_pin, Pinocchio and numba loaded (~350 MB seen)
+
+
+def check_local_workers(n: int, available: Optional[int] = None) -> None:
+    """ConfigError if ``n`` embedded worker processes would take more than half the memory available now;
+    a warning if they are more than the cores (the runs are CPU-bound: more gives no more throughput)."""
+    import warnings
+
+    from .errors import HpfPinWarning
+    from .guards import MEMORY_SHARE, available_memory
+
+    avail = available_memory() if available is None else available
+    if avail is not None and n * WORKER_BYTES > MEMORY_SHARE * avail:
+        raise ConfigError(f"--workers: {n}: {n} worker processes take about {n * WORKER_BYTES / 2**30:.3g} GB, more "
+                          f"than {MEMORY_SHARE:.0%} of the {avail / 2**30:.3g} GB of memory available; at most "
+                          f"{max(1, int(MEMORY_SHARE * avail // WORKER_BYTES))} here")
+    cores = default_workers()
+    if n > cores:
+        warnings.warn(f"--workers {n} on {cores} cores: the runs are CPU-bound, so more workers than cores add no "
+                      "throughput", HpfPinWarning, stacklevel=2)
+
+
 def _hpf_pin_version() -> str:
     """Run on each worker: the hpf_pin it imports."""
     import hpf_pin
@@ -132,6 +154,7 @@ class Engine:
             logging.getLogger(name).setLevel(quiet)
         if self.scheduler is None:
             n = self.requested or default_workers()
+            check_local_workers(n)
             # no dashboard; the scheduler's HTTP routes on a free port (on 8787, the default, a second cluster
             # would warn that the port is taken)
             with _workers_ignore_sigint():  # Ctrl-C reaches the runs through stop(), not by killing the workers

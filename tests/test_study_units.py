@@ -274,3 +274,12 @@ def test_a_failed_rows_error_is_one_line():
 
     task = RunTask("a", 0, None, {}, None, {}, ".", "r0", error="config.yaml: 2 errors\n  plant.dt: too big")
     assert run_task(task)["error"] == "config.yaml: 2 errors plant.dt: too big"
+
+
+def test_an_embedded_cluster_too_big_for_the_memory_is_refused():
+    from hpf_pin.engine import WORKER_BYTES, check_local_workers
+    from hpf_pin.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"--workers: 64: .* at most 5 here"):
+        check_local_workers(64, available=10 * WORKER_BYTES)
+    check_local_workers(1, available=10 * WORKER_BYTES)  # fits: no error
