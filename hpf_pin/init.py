@@ -34,6 +34,7 @@ import pinocchio as pin
 import yaml
 
 from .errors import ConfigError
+from .robot import reduced
 
 __all__ = ["InitResult", "scenario_for", "write_config", "q_from_angles", "angles_from_q", "search_box"]
 
@@ -238,7 +239,7 @@ def reduced_model(model: pin.Model, lock_ids: list[int], locked: dict[str, float
             else:
                 q_ref[jm.idx_q] = value
         try:
-            out = pin.buildReducedModel(model, lock_ids, q_ref)
+            out = reduced(model, lock_ids, q_ref)
         except (ValueError, RuntimeError) as exc:  # e.g. a joint named like a link
             names = [model.names[j] for j in lock_ids]
             raise ConfigError(f"{field_name}: Pinocchio cannot lock the joints off the chain {names}: "

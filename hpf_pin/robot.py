@@ -410,10 +410,34 @@ def lock_plan(model: pin.Model, joints: Optional[Sequence[str]], locked: dict[st
     return (lock_ids, q_ref) if lock_ids else None
 
 
+LOCKED_SUFFIX = "__locked"  # a locked joint's frame, where its own name is also a link's
+
+
+def reduced(model: pin.Model, lock_ids: Sequence[int], q_ref: np.ndarray) -> pin.Model:
+    """``pin.buildReducedModel`` with the joints ``lock_ids`` fixed at ``q_ref``. A locked joint named like
+    another frame (a URDF whose gripper joint and link are both "gripper") is renamed ``<name>__locked``
+    first, on a copy: Pinocchio looks the fixed joint's frame up by name, and two frames of one name make
+    that lookup fail."""
+    names = {}
+    for f in model.frames:
+        if f.type != pin.FrameType.JOINT:
+            names.setdefault(f.name, f.type)
+    clash = [j for j in lock_ids if model.names[j] in names]
+    if clash:
+        model = pin.Model(model)
+        for j in clash:
+            old = model.names[j]
+            model.names[j] = old + LOCKED_SUFFIX
+            for f in model.frames:
+                if f.type == pin.FrameType.JOINT and f.name == old and f.parentJoint == j:
+                    f.name = old + LOCKED_SUFFIX
+    return pin.buildReducedModel(model, list(lock_ids), q_ref)
+
+
 def _select_joints(model: pin.Model, joints: Optional[Sequence[str]], locked: dict[str, float]) -> pin.Model:
     """The model reduced to ``joints`` (all others locked), or the model itself."""
     plan = lock_plan(model, joints, locked)
-    return model if plan is None else pin.buildReducedModel(model, *plan)
+    return model if plan is None else reduced(model, *plan)
 
 
 def _check_serial_fixed_base(model: pin.Model) -> None:

@@ -433,3 +433,20 @@ def test_a_floating_base_is_rejected_naming_the_field(tmp_path):
     path.write_text(xml)
     with pytest.raises(ConfigError, match="robot.urdf.*floating base"):
         scenario_for(str(path))
+
+
+def test_a_joint_named_like_a_link_can_be_locked():
+    """so100's gripper joint and link are both "gripper": Pinocchio's reduction looks the fixed joint's frame
+    up by name, so the joint is renamed on a copy first; the scenario builds, the gripper locked, and the
+    arm's own joint and link names are unchanged."""
+    from hpf_pin.scenario import build_scenario
+
+    res = scenario_for("so100")
+    assert "gripper" in res.locked
+    cfg = parse_config(res.data, ".", source="init so100")
+    sim = build_scenario(cfg)
+    robot = sim.plant.robot
+    assert "gripper" not in robot.joint_names and robot.n == len(res.joints)
+    assert robot.model.existFrame("gripper")  # the link's frame keeps its name
+    M = robot.mass_matrix(robot.from_chart(np.asarray(res.q0, dtype=float)))
+    assert np.allclose(M, M.T) and np.linalg.eigvalsh(M)[0] > 0
