@@ -608,20 +608,10 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _interrupt_children() -> None:
-    """SIGINT to this process's worker processes (``compare``), as Ctrl-C in a terminal gives them."""
-    import multiprocessing
-    import os
-
-    for child in multiprocessing.active_children():
-        with contextlib.suppress(OSError, ValueError, TypeError):
-            os.kill(child.pid, signal.SIGINT)
-
-
 @contextlib.contextmanager
 def _terminate_as_interrupt() -> Iterator[None]:
-    """In the main thread, SIGTERM raises KeyboardInterrupt and interrupts the worker processes (as Ctrl-C
-    does); the old handler is put back after."""
+    """In the main thread, SIGTERM raises KeyboardInterrupt, as Ctrl-C does (compare, sweep and tune then stop
+    their runs in flight through the engine); the old handler is put back after."""
     _SIGNALS["terminated"] = False
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -629,7 +619,6 @@ def _terminate_as_interrupt() -> Iterator[None]:
 
     def on_term(signum, frame):
         _SIGNALS["terminated"] = True
-        _interrupt_children()
         raise KeyboardInterrupt
 
     try:
