@@ -70,6 +70,7 @@ def test_tuned_config_beats_the_preset(tuned, seed):
     assert J_tuned == pytest.approx(best, rel=1e-9)
     head = (out / "tuned.yaml").read_text().splitlines()[:3]
     assert any("J before" in line for line in head)
+    assert (out / "figure.png").stat().st_size > 10_000  # J per trial and against each gain
     report = (out / "report.md").read_text()
     assert "best J" in report and "failed or diverged trials" in report and "hpf-pin tune" in report
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from .table import read_rows
 
-__all__ = ["write_reports", "typed_rows", "SUMMARY_METRICS"]
+__all__ = ["write_reports", "typed_rows", "SUMMARY_METRICS", "tuning_figure"]
 
 SUMMARY_METRICS = {  # column: (label, unit, scale)
     "rms_force_error": ("RMS force error", "N", 1.0),
@@ -238,6 +238,76 @@ def _panel(ax, study, rows: list[dict], f: str, col: str, spec: tuple, colours, 
     ax.grid(True, alpha=0.3, which="both")
     if legend and ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, loc="best")
+
+
+def _readable_log(axis) -> None:
+    """Log ticks at 1, 2 and 5 of each decade, written as plain numbers, no minor labels."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def tuning_figure(outcome, path: Path) -> Optional[Path]:
+    """figure.png of a tuning: J of each trial in order with the best so far, then J against each searched
+    field (a factor on an array gain is unitless); failed or diverged trials as crosses along the bottom."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..runfolder import replacing
+
+    rows = sorted(outcome.rows, key=lambda r: r["number"])
+    if not rows:
+        return None
+    params = outcome.tuning.params
+    ncol = min(3, 1 + len(params))
+    nrow = -(-(1 + len(params)) // ncol)
+    fig, grid = plt.subplots(nrow, ncol, figsize=(4.4 * ncol, 3.4 * nrow + 0.4), squeeze=False)
+    axes = [list(grid.ravel()[:1 + len(params)])]
+    for extra in grid.ravel()[1 + len(params):]:
+        extra.set_visible(False)
+    ok = [r for r in rows if math.isfinite(r["J"])]
+    bad = [r for r in rows if not math.isfinite(r["J"])]
+    ax = axes[0][0]
+    ax.plot([r["number"] for r in ok], [r["J"] for r in ok], "o", ms=4, label="trial")
+    best, line = math.inf, []
+    for r in rows:
+        best = min(best, r["J"])
+        line.append(best if math.isfinite(best) else np.nan)
+    ax.step([r["number"] for r in rows], line, where="post", color="k", lw=1.2, label="best so far")
+    ax.set_xlabel("trial [-] (0: the config as given)")
+    for k, p in enumerate(params, start=1):
+        a = axes[0][k]
+        xs = [_num(r["values"].get(p.name)) for r in ok]
+        a.plot(xs, [r["J"] for r in ok], "o", ms=4)
+        if outcome.best is not None and _num(outcome.best["values"].get(p.name)) is not None:
+            a.plot([outcome.best["values"][p.name]], [outcome.best["J"]], "*", ms=12, color="C3", label="best")
+            a.legend(fontsize=7, loc="best")
+        a.set_xlabel(f"{p.field} x factor [-]" if p.base is not None else field_label(p.field))
+        if p.dist.kind == "loguniform":
+            a.set_xscale("log")
+            _readable_log(a.xaxis)
+    for a in axes[0]:
+        if bad:
+            a.plot([r["number"] for r in bad] if a is ax else [_num(r["values"].get(params[list(axes[0]).index(a) - 1]
+                   .name)) for r in bad], [0.03] * len(bad), "x", color="C3", ms=7, mew=1.5,
+                   transform=a.get_xaxis_transform(), clip_on=False, label="failed or diverged" if a is ax else None)
+        a.set_ylabel("J [-], log scale" if ok and min(r["J"] for r in ok) > 0 else "J [-]")
+        if ok and min(r["J"] for r in ok) > 0:
+            a.set_yscale("log")
+            _readable_log(a.yaxis)
+        a.grid(True, alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="best")
+    fig.suptitle(f"{outcome.tuning.name}: J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm, "
+                 f"{len(rows)} trials", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return path
 
 
 def write_reports(study, table, out: Path) -> list[Path]:

@@ -423,10 +423,12 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
 # ------------------------------------------------------------------ outputs
 def _write_outputs(outcome: TuneOutcome, out: Path) -> list[Path]:
     from ..runfolder import write_text
+    from .report import tuning_figure
 
     files = [write_text(out / "report.md", report_markdown(outcome))]
     if outcome.rows:
         files.insert(0, write_text(out / "tuned.yaml", tuned_yaml(outcome)))
+        files.append(tuning_figure(outcome, out / "figure.png"))
     return files
 
 
