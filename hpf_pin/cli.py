@@ -371,15 +371,19 @@ def _compare_tunings(args, cmp, out: Path) -> list:
     from .study.fair import comparison_tunings
 
     if args.tune is None:
+        if args.position_scale != 1.0:
+            raise ConfigError(f"--position-scale: {args.position_scale:g}: only with --tune (it scales the tuning's J)")
         return []
     command = f"hpf-pin compare {args.config} --tune {args.tune}" + (
-        f" --duration {args.duration:g}" if args.duration is not None else "")
+        f" --duration {args.duration:g}" if args.duration is not None else "") + (
+        f" --position-scale {args.position_scale:g}" if args.position_scale != 1.0 else "")
     full = None
     if args.duration is not None:  # each tuned.yaml gets its run's own duration back
         from .config import load_comparison
 
         full = [float(c.simulation.duration) for c in load_comparison(args.config).scenarios]
-    tunings = comparison_tunings(cmp, args.tune, seed=0, command=command, full_durations=full)
+    tunings = comparison_tunings(cmp, args.tune, seed=0, command=command, full_durations=full,
+                                 position_scale=args.position_scale * 1e-3)
     for cfg in cmp.scenarios:
         writable_dir(out / "tune" / cfg.name, f"--out: tuning of run {cfg.name!r}")
         writable_dir(out / "tuned" / cfg.name, f"--out: tuned run {cfg.name!r}")
@@ -483,7 +487,8 @@ def _cmd_sweep(args) -> int:
 def _cmd_tune(args) -> int:
     from .study.tune import load_tuning, run_tuning
 
-    tuning = load_tuning(args.config, args.param or (), trials=args.trials, seed=args.seed, duration=args.duration)
+    tuning = load_tuning(args.config, args.param or (), trials=args.trials, seed=args.seed, duration=args.duration,
+                         position_scale=args.position_scale * 1e-3)
     out = _study_out(args, tuning.name, "tune")
     engine = _engine(args)
     with _pruned_on_failure(out), engine:
@@ -570,6 +575,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--tune", type=_trials, metavar="N",
                    help="first tune every run with the same budget of N trials (its observer's and controller's "
                         "main gains, objective J), then compare the runs as configured and as tuned")
+    c.add_argument("--position-scale", type=_positive, default=1.0, metavar="MM",
+                   help="with --tune: J's position unit [mm] (default 1: 1 mm of position error weighs as much as "
+                        "the whole force amplitude)")
     c.add_argument("--no-progress", action="store_true", help="no progress bars (of --tune)")
     c.set_defaults(func=_cmd_compare)
 
@@ -601,6 +609,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                                             "(default 32)")
     t.add_argument("--seed", type=_seed, default=0, metavar="S", help="the sampler's seed (default 0)")
     t.add_argument("--duration", type=_positive, help="override simulation.duration [s] of every trial")
+    t.add_argument("--position-scale", type=_positive, default=1.0, metavar="MM",
+                   help="J's position unit [mm] (default 1: J = rms_force_error_full / max|F_d| + "
+                        "rms_position_error_full / 1 mm)")
     _engine_options(t, "trials run")
     t.add_argument("--out", help="output folder (default: runs/<name>-tune)")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")

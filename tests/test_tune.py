@@ -112,3 +112,21 @@ def test_compare_tune_writes_both_tables(tmp_path, capsys):
     text = (out / "tuning.md").read_text()
     assert "| claim | as configured | as tuned | verdict changes |" in text
     assert text.count("verdict changes") == 1 and "### As tuned" in text
+
+
+def test_the_position_scale_of_J(tmp_path, capsys):
+    """--position-scale 24 gives J = rms_force_error_full / max|F_d| + rms_position_error_full / 24 mm, in every
+    trial's row; compare takes it only with --tune."""
+    out = tmp_path / "t"
+    assert main(["tune", str(PAPER), "--trials", "2", "--duration", "1", "--position-scale", "24", "--workers", "2",
+                 "--no-progress", "--out", str(out)]) == 0
+    with open(out / "trials.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:  # the paper's triangle F_d (20 N <-> 24 N, period 2 s) reaches 24 N at t = 1 s
+        J = float(r["rms_force_error_full"]) / 24.0 + float(r["rms_position_error_full"]) / 0.024
+        assert float(r["J"]) == pytest.approx(J, rel=1e-3)
+    assert "/ 24 mm" in (out / "report.md").read_text()
+    capsys.readouterr()
+    assert main(["compare", str(CONFIGS / "paper_case1.yaml"), "--position-scale", "24"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--position-scale: 24: only with --tune" in err[0]

@@ -12,19 +12,22 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 from .tune import TuneOutcome, Tuning, _num, run_tuning, tuning_for
+from .worker import POSITION_SCALE, objective_text
 
 __all__ = ["comparison_tunings", "tune_comparison", "tuning_markdown"]
 
 
 def comparison_tunings(cmp, trials: int, seed: int = 0, command: str = "",
-                       full_durations: Optional[Sequence[float]] = None) -> list[Tuning]:
+                       full_durations: Optional[Sequence[float]] = None,
+                       position_scale: float = POSITION_SCALE) -> list[Tuning]:
     """The Tuning of every run of a ComparisonConfig (its bad input raised here, before anything runs)."""
     from .tune import require_optuna
 
     require_optuna()
     full = list(full_durations) if full_durations is not None else [None] * len(cmp.scenarios)
     return [tuning_for(cfg, (), trials, seed, source=f"{cmp.name} (run {cfg.name!r})", command=command,
-                       allow_empty=True, full_duration=d) for cfg, d in zip(cmp.scenarios, full)]
+                       allow_empty=True, full_duration=d, position_scale=position_scale)
+            for cfg, d in zip(cmp.scenarios, full)]
 
 
 def tune_comparison(cmp, tunings: Sequence[Tuning], out: Path, engine, progress: bool = True):
@@ -62,10 +65,11 @@ def tuning_markdown(cmp, trials: int, configured: Sequence, tuned: Sequence,
 
     ``configured`` and ``tuned`` are the claims of :func:`hpf_pin.compare.evaluate_claims` on each comparison.
     """
+    scale = next((r.tuning.position_scale for r in outcomes if r is not None), POSITION_SCALE)
     lines = [f"# {cmp.name}: as configured and as tuned", "",
              f"Every run was tuned with the same budget: {trials} trials (Optuna TPE, seed 0; trial 0 the run as "
              "configured) of its observer's and its controller's main gains, each log-uniform within a factor 4 "
-             "of its value, on J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm "
+             f"of its value, on {objective_text(scale)} "
              "(whole run). The tuned configs are in tune/<run>/tuned.yaml, the tuned comparison in "
              "tuned/comparison.md.", "", "| run | J as configured | J tuned | failed trials | tuned gains |",
              "|---|---|---|---|---|"]

@@ -301,7 +301,9 @@ def tuning_figure(outcome, path: Path) -> Optional[Path]:
             _readable_log(a.yaxis)
         a.grid(True, alpha=0.3, which="both")
     ax.legend(fontsize=7, loc="best")
-    fig.suptitle(f"{outcome.tuning.name}: J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm, "
+    from .worker import objective_text
+
+    fig.suptitle(f"{outcome.tuning.name}: {objective_text(outcome.tuning.position_scale)}, "
                  f"{len(rows)} trials", fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.93))
     with replacing(path) as tmp:

@@ -36,7 +36,7 @@ from ..errors import ConfigError, HpfPinError
 from .distributions import Distribution, parse_distribution
 from .fields import get_path, parse_assignment, with_values
 from .spec import RunTask, run_id
-from .worker import objective, run_task
+from .worker import POSITION_SCALE, objective, objective_text, run_task
 
 __all__ = ["Param", "Tuning", "TuneOutcome", "load_tuning", "tuning_for", "run_tuning", "SPAN", "ALLOWED"]
 
@@ -91,6 +91,7 @@ class Tuning:
     seed: int
     command: str = ""
     full_duration: Optional[float] = None  # [s] the config's own duration where --duration shortened the trials
+    position_scale: float = POSITION_SCALE  # [m] J's position unit (1 mm)
 
     def describe(self) -> str:
         methods = f"{self.data['observer']['type']} + {self.data['controller']['type']}"
@@ -169,7 +170,8 @@ def _scenario_data(cfg) -> dict:
 
 
 def tuning_for(cfg, specs: Sequence[str] = (), trials: int = 32, seed: int = 0, source: str = "config",
-               command: str = "", allow_empty: bool = False, full_duration: Optional[float] = None) -> Tuning:
+               command: str = "", allow_empty: bool = False, full_duration: Optional[float] = None,
+               position_scale: float = POSITION_SCALE) -> Tuning:
     """The Tuning of a validated ScenarioConfig; ConfigError for a bad --param, before anything runs."""
     from ..config import parse_config
     from ..scenario import build_scenario
@@ -184,7 +186,8 @@ def tuning_for(cfg, specs: Sequence[str] = (), trials: int = 32, seed: int = 0, 
     if not params and not allow_empty:
         raise ConfigError(f"{source}: nothing to tune: {cfg.observer.type} + {cfg.controller.type} have no main "
                           "gains; give --param FIELD=DIST")
-    tuning = Tuning(cfg.name, source, str(cfg.base_dir), data, params, trials, seed, command, full_duration)
+    tuning = Tuning(cfg.name, source, str(cfg.base_dir), data, params, trials, seed, command, full_duration,
+                    position_scale)
     centre = {p.name: (p.dist.center() if p.base is None else 1.0) for p in params}
     try:
         build_scenario(parse_config(tuning.mapping(centre), cfg.base_dir, source=source))
@@ -194,7 +197,7 @@ def tuning_for(cfg, specs: Sequence[str] = (), trials: int = 32, seed: int = 0, 
 
 
 def load_tuning(path, specs: Sequence[str] = (), trials: int = 32, seed: int = 0,
-                duration: Optional[float] = None) -> Tuning:
+                duration: Optional[float] = None, position_scale: float = POSITION_SCALE) -> Tuning:
     """Read the scenario to tune and the --param specs; every bad input is a ConfigError, before any runs."""
     from ..config import parse_config, read_config_data
 
@@ -209,11 +212,13 @@ def load_tuning(path, specs: Sequence[str] = (), trials: int = 32, seed: int = 0
     words = ["hpf-pin", "tune", source] + [f"--param={s}" for s in specs] + ["--trials", str(trials), "--seed",
                                                                            str(seed)]
     words += ["--duration", f"{duration:g}"] if duration is not None else []
+    words += ["--position-scale", f"{position_scale * 1e3:g}"] if position_scale != POSITION_SCALE else []
     full = None
     if duration is not None:  # tuned.yaml gets the config's own duration back
         _, own = read_config_data(path)
         full = float(parse_config(own, path.resolve().parent, source=source).simulation.duration)
-    return tuning_for(cfg, specs, trials, seed, source, " ".join(shlex.quote(w) for w in words), full_duration=full)
+    return tuning_for(cfg, specs, trials, seed, source, " ".join(shlex.quote(w) for w in words), full_duration=full,
+                      position_scale=position_scale)
 
 
 # ------------------------------------------------------------------ running
@@ -308,9 +313,9 @@ def _cell(v: Any) -> str:
     return repr(v) if isinstance(v, float) else str(v)
 
 
-def _trial_row(number: int, values: dict, row: dict) -> dict:
+def _trial_row(number: int, values: dict, row: dict, position_scale: float = POSITION_SCALE) -> dict:
     status = row.get("status", "failed")
-    return {"number": number, "values": values, "J": objective(row), "status": status,
+    return {"number": number, "values": values, "J": objective(row, position_scale), "status": status,
             **{k: row.get(k) for k in _METRICS}, "wall_time_s": row.get("wall_time_s"),
             "run_id": row.get("run_id"), "error": row.get("error") or row.get("diverged") or ""}
 
@@ -384,7 +389,7 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
             raw = fut.result()
             if raw.get("status") == "interrupted":
                 raise KeyboardInterrupt
-            row = _trial_row(trial.number, values, raw)
+            row = _trial_row(trial.number, values, raw, tuning.position_scale)
             # trial 0 ran the config as given; where Optuna could not hold a start value (an array field, a
             # value outside an explicit choice) it sampled one, and J is not that value's
             if math.isfinite(row["J"]) and (trial.number != 0 or whole_start):
@@ -444,7 +449,7 @@ def tuned_yaml(outcome: TuneOutcome) -> str:
         cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"duration": t.full_duration})})
     head = [f"# hpf-pin tune: {t.name}, the best of {len(outcome.rows)} trials"
             + (f" (trial {b['number']})" if b else " (none finished with a finite J: the config as given)"),
-            "# J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm (whole run)",
+            f"# {objective_text(t.position_scale)} (whole run)",
             f"# J before (the config as given): {_num(s['J'] if s else None)}; after: {_num(b['J'] if b else None)}"]
     if b is not None:
         head += [f"#   {p.field} = {_value_text(p, b['values'][p.name])}" for p in t.params]
@@ -459,7 +464,7 @@ def report_markdown(outcome: TuneOutcome) -> str:
     """report.md: start J, best J, the improvement, the best values, failures and the command."""
     t, s, b = outcome.tuning, outcome.start, outcome.best
     lines = [f"# Tuning {t.name}", "", f"{len(outcome.rows)} of {t.trials} trials (Optuna TPE, seed {t.seed}) "
-             f"on J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm"
+             f"on {objective_text(t.position_scale)}"
              + (" (interrupted)" if outcome.interrupted else "") + ".", "",
              f"- J as given (trial 0): {_num(s['J'] if s else None)}",
              f"- best J: {_num(b['J'] if b else None)}" + (f" (trial {b['number']})" if b else ""),

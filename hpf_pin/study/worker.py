@@ -10,7 +10,7 @@ from typing import Optional
 
 from ..errors import HpfPinError, HpfPinWarning
 
-__all__ = ["run_task", "METRICS", "objective", "POSITION_SCALE"]
+__all__ = ["run_task", "METRICS", "objective", "objective_text", "POSITION_SCALE"]
 
 _WINDOWED = ["rms_force_error", "max_force_error", "rms_position_error", "max_position_error",
              "rms_velocity_estimation_error", "rms_position_estimation_error", "rms_orientation_error"]
@@ -22,15 +22,21 @@ METRICS = (_WINDOWED + [k + "_full" for k in _WINDOWED]
 POSITION_SCALE = 1e-3  # [m]: the objective's position error unit (1 mm)
 
 
-def objective(row: dict) -> float:
-    """J = rms_force_error_full / max|F_d| + rms_position_error_full / 1 mm [-]; inf if diverged or missing."""
+def objective_text(position_scale: float = POSITION_SCALE) -> str:
+    """J in words, with its position unit."""
+    return f"J = rms_force_error_full / max|F_d| + rms_position_error_full / {position_scale * 1e3:g} mm"
+
+
+def objective(row: dict, position_scale: float = POSITION_SCALE) -> float:
+    """J = rms_force_error_full / max|F_d| + rms_position_error_full / ``position_scale`` (1 mm) [-]; inf if
+    diverged or missing."""
     if row.get("status") != "ok":
         return math.inf
     f, x, a = row.get("rms_force_error_full"), row.get("rms_position_error_full"), row.get("force_amplitude")
     if f is None or x is None:
         return math.inf
     force = f / a if a and a > 0 else f
-    J = force + x / POSITION_SCALE
+    J = force + x / position_scale
     return J if math.isfinite(J) else math.inf
 
 
