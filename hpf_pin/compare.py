@@ -12,7 +12,8 @@ Definitions (every number in comparison.json and comparison.md):
   switching shows as a difference of the order of the switching amplitude. It is given
   for the force error [N] and the torque ||tau[k] - tau[k-1]|| [N m], in the windows
   ``start`` (0 <= t < 0.5 s), ``kink`` (0.9 <= t <= 1.1 s, around the first kink of F_d)
-  and ``steady`` (t >= the metrics window start, 2 s).
+  and ``steady`` (the metrics window: t >= settle_time, 2 s in the paper's scenario, or t >=
+  contact + settle_time with ``settle_from: contact``).
 
 The paper's four claims (BASELINES.md) are decided on these numbers; see
 :func:`evaluate_claims` for each rule.
@@ -36,7 +37,7 @@ __all__ = ["run_comparison", "settling_time", "chatter", "evaluate_claims", "Cla
            "CHATTER_WINDOWS", "CHATTER_FACTOR"]
 
 SETTLING_BAND = 0.05  # fraction of the amplitude
-CHATTER_WINDOWS = {"start": (0.0, 0.5), "kink": (0.9, 1.1)}  # [s]; "steady" is t >= settle_time
+CHATTER_WINDOWS = {"start": (0.0, 0.5), "kink": (0.9, 1.1)}  # [s]; "steady" is the metrics window
 CHATTER_FACTOR = 2.0  # "chatters" = chatter index at least this many times the comparison's
 
 
@@ -64,8 +65,9 @@ def chatter(t: np.ndarray, x: np.ndarray, window: tuple[float, float]) -> float:
     return float(np.sqrt(np.mean(d[m] ** 2))) if np.any(m) else float("nan")
 
 
-def run_measures(arrays: dict, K_minus: np.ndarray, settle_time: float, duration: float) -> dict:
-    """The settling time and chatter indices of one run's log (see the module docstring)."""
+def run_measures(arrays: dict, K_minus: np.ndarray, window_start: Optional[float], duration: float) -> dict:
+    """The settling time and chatter indices of one run's log (see the module docstring); the steady window
+    is the metrics window, t >= ``window_start`` [s] (None: the window never opened, no steady index)."""
     t = arrays["t"]
     e = error_signals(arrays, K_minus)
     A_F = float(np.max(np.linalg.norm(arrays["F_d"], axis=1))) if len(t) else float("nan")
@@ -74,7 +76,7 @@ def run_measures(arrays: dict, K_minus: np.ndarray, settle_time: float, duration
         "force_amplitude": A_F,
         "settling_time": settling_time(t, e["force"], SETTLING_BAND * A_F) if complete else None,
     }
-    windows = dict(CHATTER_WINDOWS, steady=(settle_time, np.inf))
+    windows = dict(CHATTER_WINDOWS, steady=(np.inf if window_start is None else window_start, np.inf))
     eF = arrays["F"] - arrays["F_d"]
     for w, rng in windows.items():
         out[f"chatter_force_{w}"] = chatter(t, eF, rng)
@@ -173,7 +175,7 @@ def run_comparison(cmp, out: Path, engine=None, log=None) -> list[dict]:
         entry = {"name": cfg.name, "observer": cfg.observer.type, "controller": cfg.controller.type}
         entry.update(r["metrics"])
         entry["name"] = cfg.name
-        entry.update(run_measures(r["arrays"], r["K_minus"], cfg.simulation.settle_time,
+        entry.update(run_measures(r["arrays"], r["K_minus"], r["metrics"]["window_start"],
                                   cfg.simulation.duration))
         entries.append(entry)
     claims = evaluate_claims(entries)
@@ -413,7 +415,7 @@ def markdown(cmp, entries: Sequence[dict], claims: Sequence[Claim]) -> str:
         "at the end. "
         "Chatter: RMS of the step-to-step difference (per control period) of the force error or of the "
         "torque, over 0 <= t < 0.5 s (start), 0.9 <= t <= 1.1 s (kink of F_d at t = 1 s) and "
-        f"t >= {ss:g} s (steady).",
+        f"the metrics window, {_error_window(entries, ss)} (steady).",
         "",
         "## The paper's claims",
         "",

@@ -117,3 +117,21 @@ def test_run_rejects_a_comparison_config():
     data = yaml.safe_load((CONFIG_DIR / "paper_case2.yaml").read_text())
     with pytest.raises(ConfigError, match="hpf-pin compare"):
         parse_config(data, CONFIG_DIR)
+
+
+def test_the_steady_chatter_window_is_the_metrics_window():
+    """With settle_from: contact the metrics window opens at contact + settle_time; the steady chatter index
+    is taken over that window, not over t >= settle_time from the start."""
+    from hpf_pin.compare import run_measures
+
+    t = np.arange(0, 5.0, 1e-3)
+    F_d = np.full((len(t), 1), 10.0)
+    F = F_d + np.where(t < 3.0, 0.5 * (-1.0) ** np.arange(len(t)), 0.0)[:, None]  # switching until t = 3 s
+    arrays = {"t": t, "F": F, "F_d": F_d, "tau": np.zeros((len(t), 2)), "X": np.zeros((len(t), 2)),
+              "X_d": np.zeros((len(t), 2)), "v": np.zeros((len(t), 2)), "v_hat": np.zeros((len(t), 2)),
+              "q": np.zeros((len(t), 2)), "q_hat": np.zeros((len(t), 2))}
+    K_minus = np.diag([0.0, 1.0])
+    late = run_measures(arrays, K_minus, 3.5, 5.0)  # contact at 1.5 s + 2 s
+    early = run_measures(arrays, K_minus, 2.0, 5.0)
+    assert late["chatter_force_steady"] == 0.0 and early["chatter_force_steady"] > 0.1
+    assert np.isnan(run_measures(arrays, K_minus, None, 5.0)["chatter_force_steady"])

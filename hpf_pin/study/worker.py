@@ -84,7 +84,7 @@ def _run(task, keep_logs: Optional[str], stop: Optional[str]) -> dict:
         from ..runfolder import write_run
 
         write_run(Path(keep_logs) / task.label, result, sim.config, figure=False)
-    measures = run_measures(result.arrays, result.K_minus, sim.settle_time, sim.duration)
+    measures = run_measures(result.arrays, result.K_minus, metrics["window_start"], sim.duration)
     out = {k: metrics.get(k) for k in METRICS if k in metrics}
     out.update({k: measures.get(k) for k in METRICS if k in measures})
     out["sim_time_s"] = metrics["wall_time_s"]
