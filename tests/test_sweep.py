@@ -33,6 +33,8 @@ from hpf_pin.study.worker import METRICS
 from .conftest import CONFIGS, ROOT
 from .test_bad_input import _one_line
 
+pytestmark = pytest.mark.slow  # on the Dask engine; the study code's unit tests are in test_study_units.py
+
 PAPER = str(CONFIGS / "paper_two_link.yaml")
 GRID = ["--set", "controller.K_fp=50,100", "--set", "controller.K_d=200,1e5"]  # K_d = 1e5 diverges
 FAST = ["--duration", "1.5", "--no-progress"]

@@ -18,6 +18,8 @@ from hpf_pin.study.worker import POSITION_SCALE
 
 from .conftest import CONFIGS
 
+pytestmark = pytest.mark.slow  # on the Dask engine; the study code's unit tests are in test_study_units.py
+
 PAPER = CONFIGS / "paper_two_link.yaml"
 DURATION = 3.0  # [s] per trial
 
