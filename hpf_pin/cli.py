@@ -457,13 +457,9 @@ def _cmd_sweep(args) -> int:
         raise ConfigError(f"{args.config}: nothing to sweep: give --set FIELD=V1,V2,... or --sample FIELD=DIST "
                           "(or a sweep: section)")
     out = _study_out(args, study.name, "sweep")
-    if (out / "results.csv").is_file() and not args.resume:
-        raise ConfigError(f"--out: {out / 'results.csv'} exists (a study ran there); pass --resume to continue it, "
-                          "or choose another --out")
-    if args.resume:
-        from .study.table import check_resumable
+    from .study.table import check_table
 
-        check_resumable(out, study.fields)
+    check_table(out, study.fields, args.resume)  # before the engine starts: its error is the only line
     engine = _engine(args)
     with _pruned_on_failure(out), engine:  # a scheduler that cannot be reached is one error line, before any other
         print(f"hpf-pin: sweep {study.name}: {study.size} runs ({study.plan()}) on {engine.describe()}",

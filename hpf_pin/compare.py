@@ -88,19 +88,11 @@ def run_measures(arrays: dict, K_minus: np.ndarray, window_start: Optional[float
 def _run_one(cfg, out_dir: str, stop: Optional[str] = None) -> dict:
     """Worker: build, run and save one scenario; return its log and metrics (whose ``warnings``
     the caller reports: they are not raised as Python warnings here)."""
-    import warnings
-
-    from .engine import stop_check
-    from .errors import HpfPinWarning
-    from .hooks import StopCheck
+    from .engine import run_stoppable
     from .runfolder import write_run
     from .scenario import build_scenario
 
-    sim = build_scenario(cfg)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", HpfPinWarning)
-        check = stop_check(stop)
-        result = sim.run(hooks=[StopCheck(check)] if check else ())
+    result = run_stoppable(build_scenario(cfg), stop)
     metrics = write_run(Path(out_dir) / cfg.name, result, cfg, figure=False)
     return {"name": cfg.name, "arrays": result.arrays, "K_minus": result.K_minus, "metrics": metrics,
             "joint_names": list(result.joint_names)}
@@ -115,10 +107,10 @@ def _run_all(cfgs, out: Path, engine, log) -> dict[str, dict]:
     running ones (interrupted in their own processes, as Ctrl-C does) are collected with their partial logs."""
     results: dict[str, dict] = {}
     pending, running = list(cfgs), []
-    done = engine.as_completed()
+    done, workers = engine.as_completed(), max(1, engine.workers)
     try:
         while pending or running:
-            while pending and len(running) < max(1, engine.workers):
+            while pending and len(running) < workers:
                 fut = engine.submit(_run_one, pending.pop(0), str(out), engine.stop_name)
                 running.append(fut)
                 done.add(fut)
@@ -135,12 +127,6 @@ def _run_all(cfgs, out: Path, engine, log) -> dict[str, dict]:
                 _collect(fut.result(), results, log)
         engine.client.cancel(running, force=True)
     return results
-
-
-def _cores() -> int:
-    from .engine import default_workers
-
-    return default_workers()
 
 
 def _collect(r: dict, results: dict, log) -> None:
@@ -162,9 +148,9 @@ def run_comparison(cmp, out: Path, engine=None, log=None) -> list[dict]:
     out.mkdir(parents=True, exist_ok=True)
     log = sys.stderr if log is None else log  # stderr as it is now
     if engine is None:
-        from .engine import Engine
+        from .engine import Engine, default_workers
 
-        with Engine(workers=min(len(cmp.scenarios), _cores())) as own:
+        with Engine(workers=min(len(cmp.scenarios), default_workers())) as own:
             results = _run_all(cmp.scenarios, out, own, log)
     else:
         results = _run_all(cmp.scenarios, out, engine, log)

@@ -21,7 +21,7 @@ from typing import Any, Callable, Iterable, Iterator, Optional
 
 from .errors import ConfigError
 
-__all__ = ["Engine", "default_workers", "check_scheduler_address", "stop_check"]
+__all__ = ["Engine", "default_workers", "check_scheduler_address", "stop_check", "run_stoppable"]
 
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ws|wss)://[^\s/]+(:\d{1,5})?$")
 CONNECT_TIMEOUT = 20.0  # [s] to reach a scheduler and see a worker
@@ -119,6 +119,20 @@ def stop_check(name: Optional[str]):
     except (ImportError, ValueError):  # not inside a Dask task (a run called directly)
         return None
     return lambda: bool(event.is_set())
+
+
+def run_stoppable(sim, stop: Optional[str] = None):
+    """``sim.run()`` in a task: its HpfPinWarnings kept in the result (the caller reports them), and the run
+    ended as Ctrl-C would (its log so far kept) once the engine named ``stop`` asks (:meth:`Engine.stop`)."""
+    import warnings
+
+    from .errors import HpfPinWarning
+    from .hooks import StopCheck
+
+    check = stop_check(stop)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HpfPinWarning)
+        return sim.run(hooks=[StopCheck(check)] if check else ())
 
 
 class Engine:

@@ -143,6 +143,10 @@ def test_a_reason_with_newlines_is_one_summary_line():
 # ------------------------------------------------------------------ tune
 class _TuneEngine:
     workers = 2
+    stop_name = None  # no Dask event: the runs are not stoppable
+
+    def stop(self):
+        pass
 
     class client:  # noqa: N801
         @staticmethod
@@ -152,7 +156,7 @@ class _TuneEngine:
     def __init__(self, fn=None):
         self.fn = fn
 
-    def submit(self, fn, task):
+    def submit(self, fn, task, *args):
         f = Future()
         f.set_result(self.fn(task) if self.fn else {"run": task.run, "status": "failed", "error": "x",
                                                      "run_id": task.run_id})

@@ -202,8 +202,6 @@ def _log_x(study, f: str, xs: list) -> bool:
 def _panel(ax, study, rows: list[dict], f: str, col: str, spec: tuple, colours, markers, legend: bool) -> None:
     """One metric against one field: per run, the median over samples with its min-max band (a grid field)
     or a dot per run (a drawn field); runs that diverged or failed as crosses along the bottom."""
-    from matplotlib.ticker import NullFormatter
-
     label, unit, scale = spec
     plotted: list[float] = []
     for k, (name, _) in enumerate(study.runs):
@@ -231,10 +229,10 @@ def _panel(ax, study, rows: list[dict], f: str, col: str, spec: tuple, colours, 
     ax.set_ylabel(f"{label} [{unit}]" + (", log scale" if plotted and min(plotted) > 0 else ""))
     if plotted and min(plotted) > 0:
         ax.set_yscale("log")
-        if max(plotted) / min(plotted) >= 10:  # labels at the decades only, in one style
-            ax.yaxis.set_minor_formatter(NullFormatter())
+        _readable_log(ax.yaxis)
     if _log_x(study, f, [_num(r.get(f)) for r in rows]):
         ax.set_xscale("log")
+        _readable_log(ax.xaxis)
     ax.grid(True, alpha=0.3, which="both")
     if legend and ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, loc="best")

@@ -19,6 +19,7 @@ for every run (common random numbers), and independent of the other fields drawn
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -101,7 +102,7 @@ class Study:
 
     @property
     def size(self) -> int:
-        return len(self.runs) * len(self.points()) * max(1, self.samples if self.sample else 1)
+        return len(self.runs) * len(self.points()) * max(1, self.samples)  # samples is 0 without draws
 
     def tasks(self) -> list[RunTask]:
         """Every run of the study, grid point by grid point (draws that do not validate carry ``error``)."""
@@ -176,6 +177,12 @@ def _hash(data: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+@functools.lru_cache(maxsize=64)
+def _file_digest(path: str, mtime_ns: int, size: int) -> str:
+    """SHA-256 of a file, read once per version of it (every task of a study shares its URDF)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def run_id(cfg) -> str:
     """16 hex digits of the SHA-256 of a ScenarioConfig as validated (every default filled in, expressions
     evaluated; its name, description and folder left out). ``auto`` gains are a function of the rest. A
@@ -184,7 +191,9 @@ def run_id(cfg) -> str:
     data = cfg.model_dump(mode="json", exclude={"name", "description", "base_dir"})
     if data.get("robot", {}).get("urdf") is not None:
         try:
-            digest = hashlib.sha256(cfg.urdf_path().read_bytes()).hexdigest()
+            path = cfg.urdf_path()
+            st = path.stat()
+            digest = _file_digest(str(path), st.st_mtime_ns, st.st_size)
         except (OSError, HpfPinError):
             digest = None
         if digest is not None:

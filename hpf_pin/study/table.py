@@ -19,7 +19,7 @@ from typing import Iterable, Optional, Sequence
 from ..errors import ConfigError
 from .worker import METRICS
 
-__all__ = ["ResultsTable", "columns", "read_rows", "check_resumable"]
+__all__ = ["ResultsTable", "columns", "read_rows", "check_table"]
 
 _INTS = ("point", "sample", "seed", "steps", "torque_limit_steps")
 
@@ -77,12 +77,17 @@ def _check_header(path: Path, header: list[str], want: list[str]) -> None:
                           "swept other fields); choose another --out")
 
 
-def check_resumable(out: Path, fields: Sequence[str]) -> None:
-    """ConfigError now (before an engine starts) if out/results.csv exists with other columns than a study of
-    ``fields`` writes."""
+def check_table(out: Path, fields: Sequence[str], resume: bool) -> bool:
+    """Whether out/results.csv holds a study already; ConfigError if it does without ``resume``, or with other
+    columns than a study of ``fields`` writes (callable before an engine starts)."""
     path = Path(out) / "results.csv"
-    if path.is_file() and path.stat().st_size > 0:
-        _check_header(path, read_rows(path)[0], columns(fields))
+    if not (path.is_file() and path.stat().st_size > 0):
+        return False
+    if not resume:
+        raise ConfigError(f"--out: {path} exists (a study ran there); pass --resume to continue it, "
+                          "or choose another --out")
+    _check_header(path, read_rows(path)[0], columns(fields))
+    return True
 
 
 class ResultsTable:
@@ -92,16 +97,9 @@ class ResultsTable:
         self.path = Path(out) / "results.csv"
         self.columns = columns(fields)
         self.done: set[str] = set()  # run_ids with a row
-        self.rows: list[dict] = []  # every row, old ones as strings
-        exists = self.path.is_file() and self.path.stat().st_size > 0
-        if exists and not resume:
-            raise ConfigError(f"--out: {self.path} exists (a study ran there); pass --resume to continue it, "
-                              "or choose another --out")
-        if exists:
-            header, rows = read_rows(self.path)
-            _check_header(self.path, header, self.columns)
+        if check_table(out, fields, resume):
+            _, rows = read_rows(self.path)
             self._truncate_torn()
-            self.rows = rows
             self.done = {r["run_id"] for r in rows if r.get("status") in ("ok", "diverged", "failed")}
             self._file = open(self.path, "a", newline="", encoding="utf-8")
         else:
@@ -126,7 +124,6 @@ class ResultsTable:
         """Write one whole row and flush it to disk."""
         self._writer.writerow([_cell(row.get(c)) for c in self.columns])
         self._flush()
-        self.rows.append(row)
         self.done.add(row["run_id"])
 
     def close(self) -> None:

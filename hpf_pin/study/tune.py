@@ -377,7 +377,7 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
         trial = study.ask(dists)
         values = None if trial.number == 0 else dict(trial.params)  # trial 0: the config as given
         task = tuning.task(trial.number, values)
-        fut = engine.submit(run_task, task)
+        fut = engine.submit(run_task, task, None, engine.stop_name)
         running[fut] = (trial, task.values)
 
     try:
@@ -405,6 +405,7 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
                 launch()
     except KeyboardInterrupt:
         outcome.interrupted = True
+        engine.stop()  # the trials in flight end too (on a shared cluster they would run on)
     except BaseException:
         failing = True  # this error goes out, not one of the outputs written after it
         raise

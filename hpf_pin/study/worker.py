@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from pathlib import Path
 from typing import Optional
 
-from ..errors import HpfPinError, HpfPinWarning
+from ..errors import HpfPinError
 
 __all__ = ["run_task", "METRICS", "objective", "objective_text", "POSITION_SCALE"]
 
@@ -64,26 +63,19 @@ def run_task(task, keep_logs: Optional[str] = None, stop: Optional[str] = None) 
 def _run(task, keep_logs: Optional[str], stop: Optional[str]) -> dict:
     from ..compare import run_measures
     from ..config import parse_config
-    from ..engine import stop_check
-    from ..guards import check_run_size
-    from ..hooks import StopCheck
+    from ..engine import run_stoppable
     from ..metrics import compute_metrics
+    from ..runfolder import write_run
     from ..scenario import build_scenario
 
-    cfg = parse_config(task.data, task.base_dir, source=f"run {task.run!r}")
-    sim = build_scenario(cfg)
-    check_run_size([(int(round(sim.duration / sim.dt)), sim.plant.robot.n, sim.env.m, sim.env.s)])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", HpfPinWarning)
-        check = stop_check(stop)
-        result = sim.run(hooks=[StopCheck(check)] if check else ())
+    sim = build_scenario(parse_config(task.data, task.base_dir, source=f"run {task.run!r}"))
+    result = run_stoppable(sim, stop)  # sim.run checks the run's size before it allocates the log
     if result.interrupted:
         return {"status": "interrupted"}
-    metrics = compute_metrics(result)
-    if keep_logs:
-        from ..runfolder import write_run
-
-        write_run(Path(keep_logs) / task.label, result, sim.config, figure=False)
+    if keep_logs:  # the folder's metrics.json is the row's
+        metrics = write_run(Path(keep_logs) / task.label, result, sim.config, figure=False)
+    else:
+        metrics = compute_metrics(result)
     measures = run_measures(result.arrays, result.K_minus, metrics["window_start"], sim.duration)
     out = {k: metrics.get(k) for k in METRICS if k in metrics}
     out.update({k: measures.get(k) for k in METRICS if k in measures})
