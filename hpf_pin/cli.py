@@ -1,12 +1,12 @@
 """The ``hpf-pin`` command line.
 
-    hpf-pin run [CONFIG] [--out DIR] [--duration S] [--viz [--zmq-url URL] [--viz-rate N] [--viz-wait]]
-    hpf-pin compare CONFIG [--out DIR] [--duration S] [--workers N | --scheduler ADDRESS] [--tune N]
+    hpf-pin run [CONFIG] [--out DIR [--overwrite]] [--duration S] [--viz [--zmq-url URL] [--viz-rate N] [--viz-wait]]
+    hpf-pin compare CONFIG [--out DIR [--overwrite]] [--duration S] [--workers N | --scheduler ADDRESS] [--tune N]
     hpf-pin sweep CONFIG [--set FIELD=V1,V2,...]... [--sample FIELD=DIST]... [--samples N] [--seed S]
                   [--duration S] [--workers N | --scheduler ADDRESS] [--out DIR] [--resume] [--keep-logs]
     hpf-pin tune CONFIG [--param FIELD=DIST]... [--trials N] [--seed S] [--duration S] [--workers N | --scheduler A]
     hpf-pin inspect [CONFIG | ROBOT] [--json]
-    hpf-pin view DIR [--html FILE] [--zmq-url URL] [--fps N]
+    hpf-pin view DIR [--html FILE [--overwrite]] [--zmq-url URL] [--fps N]
     hpf-pin serve
     hpf-pin init ROBOT [--ee FRAME] [--target-force N] [--out FILE] [--overwrite]
 
@@ -74,13 +74,14 @@ def _print_metrics(metrics: dict, stream=None) -> None:
     print(f"steps {metrics['steps']}, wall time {metrics['wall_time_s']:.2f} s{extra}", file=stream)
 
 
-def _run_out(args, name: str) -> Path:
-    """The run folder, checked writable before anything runs."""
-    from .guards import writable_dir
+def _run_out(args, name: str, kind: str = "run") -> Path:
+    """The output folder, checked before anything runs: new, empty, or hpf_pin's own ``kind`` (unless
+    --overwrite), and writable. Nothing is made until it is written."""
+    from .outputs import check_folder
 
     if args.out:
-        return writable_dir(args.out, "--out")
-    return writable_dir(Path("runs") / name, "--out (default runs/<name>)")
+        return check_folder(args.out, "--out", kind, args.overwrite)
+    return check_folder(Path("runs") / name, "--out (default runs/<name>)", kind, args.overwrite)
 
 
 def _check_run(sims, duration_given: bool, field: str = "simulation.duration") -> list[str]:
@@ -129,7 +130,7 @@ def _cmd_run(args) -> int:
         with warnings.catch_warnings():  # each run warning is printed once below, in our words
             warnings.simplefilter("ignore", HpfPinWarning)
             result = sim.run(progress=not args.no_progress, on_step=view)
-        metrics = write_run(out, result, sim.config, figure=not args.no_figure, csv=args.csv)
+        metrics = write_run(out, result, sim.config, figure=not args.no_figure, csv=args.csv, overwrite=args.overwrite)
         if view is not None:
             view.finish(result)
     finally:
@@ -216,16 +217,17 @@ def _stability_warning(sim) -> None:
 
 
 def _cmd_view(args) -> int:
-    from .guards import writable_file
+    from .outputs import check_file
     from .runfolder import write_text
     from .viz import DEFAULT_FPS, open_viewer, replay
 
-    html = writable_file(args.html, "--html") if args.html else None
+    html = check_file(args.html, "--html", args.overwrite) if args.html else None
     viewer = open_viewer(args.zmq_url)
     try:
         replay(viewer, args.dir, fps=args.fps or DEFAULT_FPS)
         if html is not None:
             try:
+                html.parent.mkdir(parents=True, exist_ok=True)
                 write_text(html, viewer.static_html())
             except OSError as exc:
                 raise ConfigError(f"--html: {str(html)!r}: cannot write there ({exc.strerror or exc})") from None
@@ -267,12 +269,12 @@ def _init_scenario(robot: str, ee=None, target_force=None):
 
 
 def _cmd_init(args) -> int:
-    from .guards import writable_file
     from .init import write_config
+    from .outputs import check_file
     from .stability import check_stability
 
     result, sim = _init_scenario(args.robot, ee=args.ee, target_force=args.target_force)
-    out = writable_file(Path(args.out) if args.out else Path(f"{result.name}.yaml"), "--out")
+    out = check_file(Path(args.out) if args.out else Path(f"{result.name}.yaml"), "--out", args.overwrite)
     write_config(result, out, overwrite=args.overwrite)
     locked = ", ".join(f"{k} = {v:g}" for k, v in result.locked.items()) or "none"
     print(f"wrote {out}: {result.data['description']}")
@@ -324,33 +326,31 @@ def _cmd_compare(args) -> int:
     from .compare import run_comparison
     from .config import load_comparison
     from .engine import default_workers
-    from .guards import writable_dir
+    from .outputs import replaced_folder
     from .scenario import build_scenario
 
     overrides = {"simulation.duration": args.duration} if args.duration is not None else None
     cmp = load_comparison(args.config, overrides)
     sims = [build_scenario(cfg) for cfg in cmp.scenarios]  # every run's bad input, before any runs
     late = _check_run(sims, args.duration is not None)
-    out = writable_dir(args.out, "--out") if args.out else writable_dir(Path("runs") / cmp.name,
-                                                                        "--out (default runs/<name>)")
-    with _pruned_on_failure(out):  # a failure before the runs leaves no empty folders behind
-        for cfg in cmp.scenarios:
-            writable_dir(out / cfg.name, f"--out: run {cfg.name!r}")
-        tunings = _compare_tunings(args, cmp, out)  # [] without --tune; bad input raised before anything runs
-        names = ", ".join(c.name for c in cmp.scenarios)
-        for msg in late:
-            _say("warning", msg)
-        engine = _engine(args)
-        if engine.scheduler is None and engine.requested is None:
-            engine.requested = default_workers() if tunings else min(len(cmp.scenarios), default_workers())
-        with engine:
-            tuned = _tune_comparison(args, cmp, tunings, out, engine) if tunings else None
-            print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) on {engine.describe()}",
-                  file=sys.stderr, flush=True)
-            entries = run_comparison(cmp, out, engine=engine)
-            print((out / "comparison.md").read_text())
-            if tuned is not None:
-                entries += _compare_tuned(args, cmp, tuned, tunings, entries, out, engine)
+    out = _run_out(args, cmp.name, "comparison")  # nothing is made before the comparison is written
+    tunings = _compare_tunings(args, cmp)  # [] without --tune; bad input raised before anything runs
+    names = ", ".join(c.name for c in cmp.scenarios)
+    for msg in late:
+        _say("warning", msg)
+    engine = _engine(args)
+    if engine.scheduler is None and engine.requested is None:
+        engine.requested = default_workers() if tunings else min(len(cmp.scenarios), default_workers())
+    # the comparison is written as a whole; Ctrl-C keeps it once comparison.json is written (the runs so far)
+    with engine, replaced_folder(out, "comparison", args.overwrite, keep_interrupted=lambda staged: (
+            staged / "comparison.json").is_file()) as stage:
+        tuned = _tune_comparison(args, cmp, tunings, stage.path, engine) if tunings else None
+        print(f"hpf-pin: comparing {len(cmp.scenarios)} runs of {cmp.name} ({names}) on {engine.describe()}",
+              file=sys.stderr, flush=True)
+        entries = run_comparison(cmp, stage.path, engine=engine)
+        print((stage.path / "comparison.md").read_text())
+        if tuned is not None:
+            entries += _compare_tuned(args, cmp, tuned, tunings, entries, stage.path, engine, out)
     for e in entries:
         for msg in e.get("warnings") or []:
             _say("warning", f"{e['name']}: {msg}")
@@ -365,9 +365,8 @@ def _cmd_compare(args) -> int:
     return EXIT_OK
 
 
-def _compare_tunings(args, cmp, out: Path) -> list:
-    """compare --tune: each run's Tuning (checked now) and its output folders; [] without --tune."""
-    from .guards import writable_dir
+def _compare_tunings(args, cmp) -> list:
+    """compare --tune: each run's Tuning (checked now); [] without --tune."""
     from .study.fair import comparison_tunings
 
     if args.tune is None:
@@ -382,12 +381,8 @@ def _compare_tunings(args, cmp, out: Path) -> list:
         from .config import load_comparison
 
         full = [float(c.simulation.duration) for c in load_comparison(args.config).scenarios]
-    tunings = comparison_tunings(cmp, args.tune, seed=0, command=command, full_durations=full,
-                                 position_scale=args.position_scale * 1e-3)
-    for cfg in cmp.scenarios:
-        writable_dir(out / "tune" / cfg.name, f"--out: tuning of run {cfg.name!r}")
-        writable_dir(out / "tuned" / cfg.name, f"--out: tuned run {cfg.name!r}")
-    return tunings
+    return comparison_tunings(cmp, args.tune, seed=0, command=command, full_durations=full,
+                              position_scale=args.position_scale * 1e-3)
 
 
 def _tune_comparison(args, cmp, tunings: list, out: Path, engine):
@@ -399,8 +394,9 @@ def _tune_comparison(args, cmp, tunings: list, out: Path, engine):
     return tune_comparison(cmp, tunings, out / "tune", engine, progress=not args.no_progress)
 
 
-def _compare_tuned(args, cmp, tuned, tunings: list, entries: list, out: Path, engine) -> list:
-    """compare --tune: the tuned comparison (out/tuned) and tuning.md; returns its entries."""
+def _compare_tuned(args, cmp, tuned, tunings: list, entries: list, out: Path, engine, shown: Path) -> list:
+    """compare --tune: the tuned comparison (out/tuned) and tuning.md; returns its entries (``shown``: where
+    ``out`` will be)."""
     from .compare import evaluate_claims, run_comparison
     from .runfolder import write_text
     from .study.fair import tuning_markdown
@@ -412,7 +408,7 @@ def _compare_tuned(args, cmp, tuned, tunings: list, entries: list, out: Path, en
                            tunings[0].command if tunings else "")
     write_text(out / "tuning.md", text)
     print(text)
-    print(f"wrote {out}/tune/<run>/tuned.yaml, {out}/tuned/comparison.md and {out}/tuning.md")
+    print(f"wrote {shown}/tune/<run>/tuned.yaml, {shown}/tuned/comparison.md and {shown}/tuning.md")
     return tuned_entries
 
 
@@ -507,6 +503,11 @@ def _engine_options(parser, what: str) -> None:
                         help=f"{what} on the Dask cluster at ADDRESS (tcp://host:port; see the README)")
 
 
+OVERWRITE_HELP = ("let --out be a folder hpf_pin did not write, or that holds other files: it is replaced as a "
+                  "whole once the new output is complete, and what was in it is deleted (without this flag such "
+                  "a folder is refused; an earlier output of the same command is always replaced as a whole)")
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with the project's one-line errors (status 2)."""
 
@@ -525,6 +526,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-figure", action="store_true", help="skip figure.png")
     r.add_argument("--csv", action="store_true", help="also write log.csv (one row per control period)")
+    r.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     r.add_argument("--no-check", action="store_true", help="skip the closed-loop stability check before the run")
     r.add_argument("--viz", action="store_true", help="show the run live in a meshcat viewer (prints its URL)")
     r.add_argument("--zmq-url", help="with --viz: use the meshcat server at this ZeroMQ URL instead of starting one")
@@ -555,6 +557,7 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("view", help="replay a saved run (DIR/log.npz, DIR/config.yaml) in a meshcat viewer")
     v.add_argument("dir", help="output folder of `hpf-pin run`")
     v.add_argument("--html", metavar="FILE", help="write a self-contained HTML page of the replay and exit")
+    v.add_argument("--overwrite", action="store_true", help="with --html: replace FILE if it exists")
     v.add_argument("--zmq-url", help="use the meshcat server at this ZeroMQ URL instead of starting one")
     v.add_argument("--fps", type=_positive, help="animation frames per simulated second (default 30)")
     v.set_defaults(func=_cmd_view)
@@ -566,6 +569,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="run several methods on one scenario and compare them")
     c.add_argument("config", help="comparison YAML (a scenario plus runs:), e.g. configs/paper_case1.yaml")
     c.add_argument("--out", help="output folder (default: runs/<name>)")
+    c.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     c.add_argument("--duration", type=_positive, help="override simulation.duration [s] of every run")
     _engine_options(c, "run")
     c.add_argument("--tune", type=_trials, metavar="N",

@@ -2,44 +2,42 @@
 
 A run folder holds
 
-    run.json      {"format_version": 1, "versions": {"hpf_pin", "pinocchio", "numpy", "python"},
-                   "files": [...]}: the folder's format and the versions that wrote it
+    run.json      the manifest (:mod:`hpf_pin.outputs`): {"format_version": 2, "kind": "run",
+                  "write_id": a UUID of this write, "versions": {"hpf_pin", "pinocchio", "numpy",
+                  "python"}, "files": [{"name", "size" [B], "sha256"}, ...]}: every other file
     metrics.json  :func:`hpf_pin.metrics.compute_metrics` of the run, plus "name" and "interrupted"
     log.npz       the run's named arrays (:data:`hpf_pin.simulation.LOG_KEYS`) and K_minus
     config.yaml   the validated config, its URDF an absolute path (what a replay loads)
     figure.png    the paper's panels (unless the run was written without a figure)
     log.csv       the same arrays, one row per control period (only when asked for)
 
-Each file is written to a temporary file in the same folder and then renamed over the
-old one (``os.replace``), so a reader never sees half a file. A figure.png or log.csv
-left by an earlier run in the same folder is removed when this run writes none.
-A folder written before the format had a version (no run.json) reads as version 0.
+The folder is replaced as a whole (:func:`hpf_pin.outputs.replaced_folder`): staged beside
+its destination, swapped in when every file is on disk; a write that fails or dies leaves
+the earlier run as it was (a leftover is put right by the next read or write). An existing
+folder is replaced only if it is a run folder hpf_pin wrote, unless ``overwrite``.
+:func:`read_run` refuses a folder whose files differ from its run.json's list (missing,
+another size or SHA-256), naming the file. Folders of format version 1 (run.json without
+sizes and hashes) and 0 (written before run.json existed) still read.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import platform
-import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator, Optional, Sequence
+from typing import BinaryIO, Optional, Sequence
 
 import numpy as np
 
 from .errors import ConfigError
+from .outputs import FORMAT_VERSION, read_manifest, reading, replaced_folder, replacing, verify, versions, write_text
 
 __all__ = ["FORMAT_VERSION", "RUN_FILES", "SavedRun", "write_run", "read_run", "versions", "replacing",
            "write_text"]
 
-#: The version of the run folder's format that this hpf_pin writes (and the newest it reads).
-FORMAT_VERSION = 1
-
 #: The files of a run folder and what each holds.
 RUN_FILES = {
-    "run.json": "format version and the versions of hpf_pin, pinocchio, numpy and Python",
+    "run.json": "the manifest: format version, write_id, the versions that wrote it, every file's size and SHA-256",
     "metrics.json": "the run's metrics",
     "log.npz": "the named arrays of the run, and K_minus",
     "config.yaml": "the validated config (what a replay loads)",
@@ -48,53 +46,31 @@ RUN_FILES = {
 }
 
 
-# ------------------------------------------------------------ atomic writes
-@contextlib.contextmanager
-def replacing(path: str | Path) -> Iterator[Path]:
-    """A temporary path beside ``path`` (same suffix) to write to; on success it replaces ``path``."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp{path.suffix}")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically."""
-    path = Path(path)
-    with replacing(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return path
-
-
 # ------------------------------------------------------------------ writing
-def versions() -> dict[str, str]:
-    """The versions of hpf_pin, pinocchio, numpy and Python in this process."""
-    import pinocchio
-
-    from . import __version__
-
-    return {"hpf_pin": __version__, "pinocchio": pinocchio.__version__, "numpy": np.__version__,
-            "python": platform.python_version()}
+def _write_npz(f: BinaryIO, arrays: dict, K_minus: np.ndarray) -> None:
+    np.savez_compressed(f, K_minus=K_minus, **arrays)
 
 
-def _save_npz(path: Path, arrays: dict, K_minus: np.ndarray) -> None:
-    with replacing(path) as tmp:
-        np.savez_compressed(tmp, K_minus=K_minus, **arrays)
-
-
-def _save_csv(path: Path, arrays: dict) -> None:
+def _write_csv(f: BinaryIO, arrays: dict) -> None:
     """One row per period; a vector array becomes columns name_0, name_1, ..."""
     cols, names = [], []
     for k, a in arrays.items():
         a2 = a.reshape(len(a), -1)
         cols.append(a2)
         names += [k] if a.ndim == 1 else [f"{k}_{i}" for i in range(a2.shape[1])]
-    with replacing(path) as tmp:
-        np.savetxt(tmp, np.hstack(cols), delimiter=",", header=",".join(names), comments="")
+    np.savetxt(f, np.hstack(cols), delimiter=",", header=",".join(names), comments="")
+
+
+def _save_npz(path: Path, arrays: dict, K_minus: np.ndarray) -> None:
+    """The arrays and K_minus as .npz at ``path``, written atomically."""
+    with replacing(path) as tmp, open(tmp, "wb") as f:
+        _write_npz(f, arrays, K_minus)
+
+
+def _save_csv(path: Path, arrays: dict) -> None:
+    """The arrays as CSV at ``path``, written atomically."""
+    with replacing(path) as tmp, open(tmp, "wb") as f:
+        _write_csv(f, arrays)
 
 
 def _config_yaml(cfg) -> str:
@@ -107,42 +83,41 @@ def _config_yaml(cfg) -> str:
     return yaml.safe_dump(data, sort_keys=False)
 
 
-def _save_figure(path: Path, result, cfg) -> None:
-    from .plots import plot_runs
+def _write_figure(f: BinaryIO, result, cfg) -> None:
+    from .plots import build_figure
 
     label = f"{cfg.observer.type.upper()} + {cfg.controller.type.upper()}"
-    with replacing(path) as tmp:
-        plot_runs([(label, result.arrays)], result.K_minus, tmp, cfg.robot.task_axes, title=cfg.name,
-                  joint_names=getattr(result, "joint_names", None))
+    fig = build_figure([(label, result.arrays)], result.K_minus, cfg.robot.task_axes, cfg.name,
+                       getattr(result, "joint_names", None))
+    fig.savefig(f, dpi=110, format="png")
 
 
-def write_run(out: str | Path, result, cfg, figure: bool = True, csv: bool = False) -> dict:
-    """Write the run folder ``out`` of a SimulationResult and its ScenarioConfig; returns the metrics.
+def write_run(out: str | Path, result, cfg, figure: bool = True, csv: bool = False, overwrite: bool = False) -> dict:
+    """Write the run folder ``out`` of a SimulationResult and its ScenarioConfig, as a whole; returns the metrics.
 
-    figure.png needs ``figure`` and at least two logged periods; log.csv needs ``csv``.
+    figure.png needs ``figure`` and at least two logged periods; log.csv needs ``csv``. An existing
+    ``out`` must be a run folder hpf_pin wrote (ConfigError naming what else is there) unless
+    ``overwrite``. An OSError while writing (:class:`hpf_pin.outputs.WriteError`) names the file; ``out``
+    is then unchanged.
     """
     from .metrics import compute_metrics
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    files = ["run.json", "metrics.json", "log.npz", "config.yaml"]
-    with_figure = figure and result.steps > 1
-    files += ["figure.png"] * with_figure + ["log.csv"] * csv
-    info = {"format_version": FORMAT_VERSION, "versions": versions(), "files": files}
-    write_text(out / "run.json", json.dumps(info, indent=2) + "\n")
-    _save_npz(out / "log.npz", result.arrays, result.K_minus)
-    if csv:
-        _save_csv(out / "log.csv", result.arrays)
     metrics = compute_metrics(result)
     metrics["name"] = cfg.name
     metrics["interrupted"] = result.interrupted
-    write_text(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
-    write_text(out / "config.yaml", _config_yaml(cfg))
-    if with_figure:
-        _save_figure(out / "figure.png", result, cfg)
-    for name in ("figure.png", "log.csv"):
-        if name not in files and (out / name).is_file():
-            (out / name).unlink()  # an earlier run's, not this one's
+    with replaced_folder(out, kind="run", overwrite=overwrite) as stage:
+        with stage.open("log.npz") as f:
+            _write_npz(f, result.arrays, result.K_minus)
+        if csv:
+            with stage.open("log.csv") as f:
+                _write_csv(f, result.arrays)
+        with stage.open("metrics.json") as f:
+            f.write((json.dumps(metrics, indent=2) + "\n").encode("utf-8"))
+        with stage.open("config.yaml") as f:
+            f.write(_config_yaml(cfg).encode("utf-8"))
+        if figure and result.steps > 1:
+            with stage.open("figure.png") as f:
+                _write_figure(f, result, cfg)
     return metrics
 
 
@@ -165,22 +140,6 @@ def _read_json(path: Path):
         return json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ConfigError(f"{path}: not valid JSON: {exc}") from None
-
-
-def _read_info(run_dir: Path) -> tuple[int, dict]:
-    """(format_version, versions) from run.json; (0, {}) for a folder without one."""
-    path = run_dir / "run.json"
-    if not path.is_file():
-        return 0, {}
-    info = _read_json(path)
-    version = info.get("format_version") if isinstance(info, dict) else None
-    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-        raise ConfigError(f"{path}: format_version must be a positive integer, got {version!r}")
-    if version > FORMAT_VERSION:
-        raise ConfigError(f"{path}: format_version {version} is newer than this hpf_pin reads "
-                          f"(up to {FORMAT_VERSION}); update hpf_pin to read it")
-    found = info.get("versions")
-    return version, dict(found) if isinstance(found, dict) else {}
 
 
 def _read_log(path: Path) -> dict[str, np.ndarray]:
@@ -206,16 +165,27 @@ def _read_log(path: Path) -> dict[str, np.ndarray]:
 def read_run(run_dir: str | Path, require: Sequence[str] = ("t",)) -> SavedRun:
     """Read the run folder ``run_dir`` (config.yaml and log.npz; metrics.json if there).
 
-    ``require`` names arrays the log must hold. ConfigError names what is missing or too new.
+    ``require`` names arrays the log must hold. ConfigError names what is missing, too new, or
+    differs from the folder's run.json. A leftover of a write that died is put right first.
     """
+    run_dir = Path(run_dir)
+    with reading(run_dir):
+        return _read(run_dir, require)
+
+
+def _read(run_dir: Path, require: Sequence[str]) -> SavedRun:
     from .config import load_config
 
-    run_dir = Path(run_dir)
     cfg_path, log_path = run_dir / "config.yaml", run_dir / "log.npz"
+    manifest = read_manifest(run_dir) if run_dir.is_dir() else None
+    if manifest is not None and manifest.kind != "run":
+        raise ConfigError(f"{run_dir} is a {manifest.kind} hpf_pin wrote, not a run: give one of its runs "
+                          f"({run_dir}/<run>)")
     for p in (cfg_path, log_path):
         if not p.is_file():
             raise ConfigError(f"{run_dir} is not a saved run: {p.name} is missing")
-    version, found = _read_info(run_dir)
+    if manifest is not None and manifest.hashed:
+        verify(run_dir, manifest)
     cfg = load_config(cfg_path)
     arrays = _read_log(log_path)
     K_minus = arrays.pop("K_minus", None)
@@ -227,4 +197,5 @@ def read_run(run_dir: str | Path, require: Sequence[str] = ("t",)) -> SavedRun:
         raise ConfigError(f"{log_path}: the arrays have different numbers of rows {sorted(rows)}; the log is corrupt")
     metrics_path = run_dir / "metrics.json"
     metrics = _read_json(metrics_path) if metrics_path.is_file() else None
+    version, found = (manifest.format_version, manifest.versions) if manifest is not None else (0, {})
     return SavedRun(run_dir, cfg, arrays, K_minus, metrics, version, found)
