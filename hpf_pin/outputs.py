@@ -434,11 +434,17 @@ def _writable(path: Path, field: str, shown: str) -> None:
                           "write to") from None
 
 
+def _usable(path: Path) -> None:
+    if "\0" in str(path):
+        raise ValueError("embedded null byte")
+
+
 def check_folder(path: str | Path, field: str = "--out", kind: str = "run", overwrite: bool = False) -> Path:
     """``path`` as a folder that a ``kind`` may replace (see the module docstring); ConfigError naming what is in
     the way otherwise. Leftovers of an earlier write are recovered first; nothing is created."""
     path = Path(path)
     try:
+        _usable(path)
         dest = _target(path)
         recover(dest)
         exists = _owned(path, dest, field, kind, overwrite)
@@ -460,6 +466,7 @@ def check_file(path: str | Path, field: str, overwrite: bool = False) -> Path:
     that can be written to (made when the file is written). Nothing is created."""
     path = Path(path)
     try:
+        _usable(path)
         if path.is_dir():
             raise ConfigError(f"{field}: {str(path)!r}: is a folder; give the path of a file")
         if _exists(path) and not overwrite:

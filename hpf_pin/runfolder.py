@@ -87,8 +87,8 @@ def _write_figure(f: BinaryIO, result, cfg) -> None:
     from .plots import build_figure
 
     label = f"{cfg.observer.type.upper()} + {cfg.controller.type.upper()}"
-    fig = build_figure([(label, result.arrays)], result.K_minus, cfg.robot.task_axes, cfg.name,
-                       getattr(result, "joint_names", None))
+    fig = build_figure([(label, result.arrays)], result.K_minus, cfg.robot.task_axes, title=cfg.name,
+                       joint_names=getattr(result, "joint_names", None))
     fig.savefig(f, dpi=110, format="png")
 
 

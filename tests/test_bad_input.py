@@ -90,13 +90,18 @@ def command(*argv: str):
     return build
 
 
-def view(edit):
-    """``hpf-pin view --html`` of a copy of the saved run, edited by ``edit(folder)``."""
+def view(edit, version: int = 1):
+    """``hpf-pin view --html`` of a copy of the saved run, edited by ``edit(folder)``; as a folder of format
+    ``version`` 1 (no hashes: what each file's reader says is tested) or 2 (as written now)."""
     def build(tmp, saved):
         import shutil
 
         d = tmp / "saved"
         shutil.copytree(saved, d)
+        if version == 1:
+            info = json.loads((d / "run.json").read_text())
+            info.update(format_version=1, files=["run.json"] + [e["name"] for e in info["files"]])
+            (d / "run.json").write_text(json.dumps(info))
         edit(d)
         return ["view", str(d), "--html", str(tmp / "page.html")]
     return build
@@ -269,7 +274,9 @@ CASES = [
     ("out-nul", command("run", "{cfg}", *FLAGS, "--out", "a\x00b"), ["--out:"]),
     ("default-out-blocked", command("run", "{cfg}", *FLAGS), ["--out (default runs/<name>)"]),
     ("compare-out-is-a-file", command("compare", "{cfg}", "--out", "{file}"), ["--out:", "exists and is not a folder"]),
-    ("compare-run-folder-is-a-file", command("compare", "{cfg}", "--out", "{tmp}"), ["--out: run 'paper_two_link'"]),
+    ("compare-out-holds-other-files", command("compare", "{cfg}", "--out", "{tmp}"),
+     ["--out:", "is not a folder hpf_pin wrote (it has no run.json) and holds c.yaml, file.txt, paper_two_link",
+      "--overwrite"]),
     ("html-in-proc", command("view", "{saved}", "--html", "/proc/hpf-pin/page.html"), ["--html:", "cannot write"]),
     ("html-is-a-folder", command("view", "{saved}", "--html", "{tmp}"), ["--html:", "is a folder"]),
     ("init-out-is-a-folder", command("init", str(TWO_LINK), "--out", "{tmp}"), ["--out:", "is a folder"]),
@@ -324,6 +331,16 @@ CASES = [
     ("view-bad-metrics", view(lambda d: (d / "metrics.json").write_text("{")), ["metrics.json: not valid JSON"]),
     ("view-log-is-a-folder", view(lambda d: (d / "log.npz").unlink() or (d / "log.npz").mkdir()),
      ["log.npz is missing"]),
+    ("view-v2-changed-metrics", view(lambda d: (d / "metrics.json").write_text("{"), version=2),
+     ["saved/metrics.json: 1 B, but run.json lists", "changed or truncated after hpf_pin wrote it"]),
+    ("view-v2-same-size", view(lambda d: (d / "config.yaml").write_bytes((d / "config.yaml").read_bytes()
+                                                                         .replace(b"K_fp", b"K_fq")), version=2),
+     ["saved/config.yaml: its SHA-256 differs from the one run.json lists"]),
+    ("view-v2-missing-file", view(lambda d: (d / "metrics.json").unlink(), version=2),
+     ["saved/metrics.json: missing, but run.json lists it"]),
+    ("view-v2-bad-list", view(lambda d: (d / "run.json").write_text(json.dumps({"format_version": 2, "files": [
+        {"name": "../x", "size": 1, "sha256": "0" * 64}]})), version=2), ["run.json: files.0:", "is not {name, size, "
+                                                                          "sha256} of a file in the folder"]),
     ("view-fps-0", command("view", "{saved}", "--fps", "0"), ["--fps: 0: expected a finite number > 0"]),
     # arguments
     ("workers-0", command("compare", "{cfg}", "--workers", "0"), ["--workers: 0: expected a number of processes from "

@@ -127,13 +127,13 @@ def test_joint_fallback_only_without_names():
 def test_run_folder_figure_gets_the_joint_names(panda_run, tmp_path, monkeypatch):
     cfg, result = panda_run
     seen = {}
-    real = plots.plot_runs
+    real = plots.build_figure
 
     def spy(*args, **kw):
         seen.update(kw)
         return real(*args, **kw)
 
-    monkeypatch.setattr(plots, "plot_runs", spy)
+    monkeypatch.setattr(plots, "build_figure", spy)
     write_run(tmp_path / "run", result, cfg)
     assert seen["joint_names"] == cfg.robot.joints
     assert (tmp_path / "run" / "figure.png").read_bytes()[:4] == b"\x89PNG"

@@ -1,7 +1,8 @@
-"""The run folder: written atomically with its format version, read back for a replay."""
+"""The run folder: written as a whole with its manifest, read back for a replay."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -37,7 +38,12 @@ def test_write_then_read_gives_the_run_back(short_run, tmp_path):
     assert info["format_version"] == FORMAT_VERSION
     assert info["versions"]["hpf_pin"] == hpf_pin.__version__
     assert info["versions"]["pinocchio"] == pinocchio.__version__ and info["versions"]["numpy"] == np.__version__
-    assert sorted(info["files"]) == sorted(p.name for p in out.iterdir())
+    assert info["kind"] == "run" and len(info["write_id"]) == 36
+    listed = {e["name"]: e for e in info["files"]}
+    assert sorted(listed) == sorted(p.name for p in out.iterdir() if p.name != "run.json")
+    for name, e in listed.items():
+        data = (out / name).read_bytes()
+        assert e["size"] == len(data) and e["sha256"] == hashlib.sha256(data).hexdigest(), name
     saved = read_run(out)
     assert saved.format_version == FORMAT_VERSION and saved.versions == info["versions"]
     assert set(saved.arrays) == set(LOG_KEYS)
@@ -57,8 +63,9 @@ def test_rewriting_a_folder_drops_the_earlier_runs_optional_files(short_run, tmp
     write_run(out, result, cfg, figure=True, csv=True)
     write_run(out, result, cfg, figure=False)
     assert not (out / "figure.png").exists() and not (out / "log.csv").exists()
-    assert json.loads((out / "run.json").read_text())["files"] == ["run.json", "metrics.json", "log.npz",
-                                                                  "config.yaml"]
+    assert [e["name"] for e in json.loads((out / "run.json").read_text())["files"]] == ["config.yaml", "log.npz",
+                                                                                       "metrics.json"]
+    assert _leftovers(out) == [] and _leftovers(tmp_path) == []
 
 
 def test_a_folder_without_run_json_still_reads(short_run, tmp_path):
@@ -76,7 +83,7 @@ def test_a_newer_or_bad_format_version_is_named(short_run, tmp_path):
     out = tmp_path / "run"
     write_run(out, result, cfg, figure=False)
     (out / "run.json").write_text(json.dumps({"format_version": FORMAT_VERSION + 1}))
-    with pytest.raises(ConfigError, match=r"run\.json: format_version 2 is newer"):
+    with pytest.raises(ConfigError, match=rf"run\.json: format_version {FORMAT_VERSION + 1} is newer"):
         read_run(out)
     (out / "run.json").write_text(json.dumps({"format_version": "one"}))
     with pytest.raises(ConfigError, match=r"format_version must be a positive integer"):
