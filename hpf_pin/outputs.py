@@ -126,14 +126,22 @@ def _fsync_dir(path: Path, strict: bool = True) -> None:
 
 
 # ------------------------------------------------------------------ locks
-def _lock(path: Path, shared: bool = False, wait: float = 0.0) -> Optional[int]:
-    """A descriptor of folder ``path`` holding a flock, or None if ``wait`` [s] passed (or locks do not work here)."""
+def _lock(path: Path, shared: bool = False, wait: Optional[float] = 0.0) -> Optional[int]:
+    """A descriptor of folder ``path`` holding a flock, or None if ``wait`` [s] passed (or locks do not work here);
+    ``wait`` None: until the lock is free."""
     if fcntl is None:
         return None
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
     except OSError:
         return None
+    if wait is None:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH if shared else fcntl.LOCK_EX)
+            return fd
+        except OSError:  # no locks on this filesystem
+            os.close(fd)
+            return None
     end = time.monotonic() + wait
     while True:
         try:
@@ -523,14 +531,13 @@ def _remove_empty(made: list[Path]) -> None:
             os.rmdir(q)  # only if still empty
 
 
-def _staging(dest: Path, field: str, wait: float) -> tuple[Path, Optional[int]]:
-    """Make and lock the staging folder of ``dest``; another writer's is waited for up to ``wait`` [s]."""
-    new = _beside(dest, NEW)
+def _staging(new: Path, dest: Path, field: str, wait: float) -> Optional[int]:
+    """Make and lock the staging folder ``new`` of ``dest``; another writer's is waited for up to ``wait`` [s]."""
     end = time.monotonic() + wait
     while True:
         try:
             os.mkdir(new)
-            return new, _lock(new)
+            return _lock(new)
         except FileExistsError:
             recover(dest)  # a dead writer's staging folder goes
             if _exists(new) and time.monotonic() >= end:
@@ -546,7 +553,7 @@ def _swap(new: Path, dest: Path) -> None:
     held = None
     moved = _exists(dest)
     if moved:
-        held = _lock(dest, wait=LOCK_WAIT)  # readers of the old folder finish first
+        held = _lock(dest, wait=None)  # readers of the old folder finish first (each holds it for one read)
         try:
             os.rename(dest, old)
         except BaseException:
@@ -594,20 +601,17 @@ def replaced_folder(path: str | Path, kind: str = "run", overwrite: bool = False
     dest = _target(path)
     recover(dest)
     existed = _owned(Path(path), dest, field, kind, overwrite)
+    stage, write_id = Stage(_beside(dest, NEW), dest), str(uuid.uuid4())
     made: list[Path] = []
-    write_id = str(uuid.uuid4())
+    fd, created, committed = None, False, False
     try:
         _make_parents(dest.parent, made)
-        new, fd = _staging(dest, field, wait)
-    except BaseException:
-        _remove_empty(made)
-        raise
-    stage, committed = Stage(new, dest), False
-    try:
+        fd = _staging(stage.path, dest, field, wait)
+        created = True
         try:
             yield stage
         except KeyboardInterrupt:
-            if keep_interrupted is None or not keep_interrupted(new):
+            if keep_interrupted is None or not keep_interrupted(stage.path):
                 raise
             _commit(stage, kind, write_id, extra)
             committed = True
@@ -616,7 +620,8 @@ def replaced_folder(path: str | Path, kind: str = "run", overwrite: bool = False
         committed = True
     except BaseException as exc:
         if not committed:
-            shutil.rmtree(new, ignore_errors=True)
+            if created:
+                shutil.rmtree(stage.path, ignore_errors=True)
             _remove_empty(made)
             if isinstance(exc, OSError):
                 named = _named(exc, stage, shown, existed, kind)

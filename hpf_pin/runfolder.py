@@ -22,6 +22,7 @@ sizes and hashes) and 0 (written before run.json existed) still read.
 
 from __future__ import annotations
 
+import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -89,7 +90,9 @@ def _write_figure(f: BinaryIO, result, cfg) -> None:
     label = f"{cfg.observer.type.upper()} + {cfg.controller.type.upper()}"
     fig = build_figure([(label, result.arrays)], result.K_minus, cfg.robot.task_axes, title=cfg.name,
                        joint_names=getattr(result, "joint_names", None))
-    fig.savefig(f, dpi=110, format="png")
+    png = io.BytesIO()  # rendered first, then written in one piece through ``f``
+    fig.savefig(png, dpi=110, format="png")
+    f.write(png.getvalue())
 
 
 def write_run(out: str | Path, result, cfg, figure: bool = True, csv: bool = False, overwrite: bool = False) -> dict:
