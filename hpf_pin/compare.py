@@ -139,7 +139,9 @@ def run_comparison(cmp, out: Path, engine=None, log=None) -> list[dict]:
     embedded cluster with a worker per core) and write the outputs.
 
     Writes out/comparison.json, out/comparison.md, out/figure.png and out/<run>/log.npz
-    (with metrics.json and config.yaml). Returns the comparison.json entries. After
+    (with metrics.json and config.yaml) into ``out`` as it is, each run folder replaced as a whole;
+    ``hpf-pin compare`` stages ``out`` and replaces it as a whole
+    (:func:`hpf_pin.outputs.replaced_folder`). Returns the comparison.json entries. After
     Ctrl-C (each run's own process interrupted too, as a terminal does) the runs done or
     interrupted so far are written, and their entries say ``interrupted``. Progress lines go to
     ``log`` (default: sys.stderr).

@@ -233,13 +233,17 @@ def recover(path: str | Path) -> list[str]:
 
 @contextlib.contextmanager
 def reading(path: str | Path) -> Iterator[Path]:
-    """Folder ``path`` recovered and held (a shared lock) while the block reads it: no writer swaps it meanwhile."""
+    """Folder ``path`` recovered and held while the block reads it (a shared lock on it, and on the folders up to
+    three above it that hpf_pin wrote, as a comparison holding the run): no writer swaps them meanwhile."""
     recover(path)
-    fd = _lock(_target(path), shared=True, wait=LOCK_WAIT) if Path(path).is_dir() else None
+    dest = _target(path)
+    held = [p for p in list(dest.parents)[:3] if (p / MANIFEST).is_file()][::-1] + [dest]
+    fds = [_lock(p, shared=True, wait=LOCK_WAIT) for p in held if p.is_dir()]
     try:
         yield Path(path)
     finally:
-        _unlock(fd)
+        for fd in reversed(fds):
+            _unlock(fd)
 
 
 # ------------------------------------------------------------------ the manifest
@@ -521,7 +525,10 @@ def _make_parents(folder: Path, made: list[Path]) -> None:
         missing.append(p)
         p = p.parent
     for q in reversed(missing):
-        os.mkdir(q)
+        try:
+            os.mkdir(q)
+        except FileExistsError:  # made meanwhile by another writer (a sweep's workers): theirs
+            continue
         made.insert(0, q)
 
 

@@ -497,7 +497,7 @@ def test_compare_refuses_a_folder_of_the_users_files_before_starting(users_folde
 def test_a_comparison_is_written_as_a_whole_with_its_manifest(tmp_path, capfd):
     cfg = _config(tmp_path)
     cmp = yaml.safe_load(cfg.read_text())
-    cmp["runs"] = [{"name": "a"}, {"name": "b", "controller": {"K_fp": 40}}]
+    cmp["runs"] = [{"name": "a"}, {"name": "b", "observer": {"type": "hgo"}}]
     (tmp_path / "cmp.yaml").write_text(yaml.safe_dump(cmp))
     out, argv = tmp_path / "c", ["compare", str(tmp_path / "cmp.yaml"), "--workers", "1"]
     assert main(argv + ["--out", str(out)]) == 0
