@@ -288,6 +288,25 @@ def test_a_reader_never_sees_two_runs_mixed(runs, tmp_path):
     assert errors == [] and seen and all(rows == steps for rows, steps in seen) and _hidden(tmp_path) == []
 
 
+def test_two_writers_of_one_folder_take_turns(runs, tmp_path):
+    cfg, old, new = runs
+    dest, errors = tmp_path / "run", []
+
+    def writer(result):
+        try:
+            for _ in range(6):
+                write_run(dest, result, cfg, figure=False)
+        except Exception as exc:  # noqa: BLE001
+            errors.append(repr(exc))
+
+    threads = [threading.Thread(target=writer, args=(r,)) for r in (old, new)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == [] and _complete(dest) and _hidden(tmp_path) == []
+
+
 # ------------------------------------------------------------------ the command line
 def _one_error(rc: int, capfd, status: int = 2) -> str:
     err = capfd.readouterr().err
