@@ -452,16 +452,18 @@ def _cmd_sweep(args) -> int:
     from .study.sweep import run_sweep
 
     study = load_study(args.config, args.set or (), args.sample or (), n=args.samples, seed=args.seed,
-                       duration=args.duration)
+                       duration=args.duration, yes=args.yes)
     if not study.fields:
         raise ConfigError(f"{args.config}: nothing to sweep: give --set FIELD=V1,V2,... or --sample FIELD=DIST "
                           "(or a sweep: section)")
     out = _study_out(args, study.name, "sweep")
-    from .study.table import check_table
+    from .study.folder import sweep_folder
 
-    check_table(out, study.fields, args.resume)  # before the engine starts: its error is the only line
     engine = _engine(args)
-    with _pruned_on_failure(out), engine:  # a scheduler that cannot be reached is one error line, before any other
+    # the folder locked and checked (its table whole, with --resume) before the engine starts: its error is the only
+    # line; a scheduler that cannot be reached is one error line, before any other
+    with _pruned_on_failure(out), sweep_folder(out, study, args.resume, args.overwrite) as folder, engine:
+        folder.begin()
         print(f"hpf-pin: sweep {study.name}: {study.size} runs ({study.plan()}) on {engine.describe()}",
               file=sys.stderr, flush=True)
         res = run_sweep(study, out, engine, resume=args.resume, keep_logs=args.keep_logs,
@@ -481,16 +483,18 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_tune(args) -> int:
+    from .study.folder import tune_folder
     from .study.tune import load_tuning, run_tuning
 
     tuning = load_tuning(args.config, args.param or (), trials=args.trials, seed=args.seed, duration=args.duration,
-                         position_scale=args.position_scale * 1e-3)
+                         position_scale=args.position_scale * 1e-3, yes=args.yes)
     out = _study_out(args, tuning.name, "tune")
     engine = _engine(args)
-    with _pruned_on_failure(out), engine:
+    with _pruned_on_failure(out), tune_folder(out, tuning, args.resume, args.overwrite) as folder, engine:
+        folder.begin()
         print(f"hpf-pin: tune {tuning.name}: {tuning.trials} trials of {tuning.describe()} on {engine.describe()}",
               file=sys.stderr, flush=True)
-        res = run_tuning(tuning, out, engine, progress=not args.no_progress)
+        res = run_tuning(tuning, out, engine, progress=not args.no_progress, resume=args.resume)
     print(res.summary())
     print("wrote " + ", ".join(str(f) for f in res.files))
     if res.interrupted:
@@ -505,6 +509,16 @@ def _engine_options(parser, what: str) -> None:
                              "(default: the number of cores)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help=f"{what} on the Dask cluster at ADDRESS (tcp://host:port; see the README)")
+
+
+def _study_options(parser, resume: str) -> None:
+    """--resume, --overwrite and --yes of a study (sweep, tune); see hpf_pin.study.folder."""
+    parser.add_argument("--resume", action="store_true", help=f"continue the study in --out: {resume}")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an earlier study in --out: its own files (table, reports, study.json) are "
+                             "deleted first; a file hpf-pin did not write is never touched (a folder that is neither "
+                             "empty nor an hpf-pin study is refused, with or without --overwrite)")
+    parser.add_argument("--yes", action="store_true", help="run a study of more than 100000 runs or trials")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -591,7 +605,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--duration", type=_positive, help="override simulation.duration [s] of every run")
     _engine_options(w, "run")
     w.add_argument("--out", help="output folder (default: runs/<name>-sweep)")
-    w.add_argument("--resume", action="store_true", help="continue the study in --out: skip the runs in its table")
+    _study_options(w, "skip the runs in its table")
     w.add_argument("--keep-logs", action="store_true", help="also keep each run's folder (OUT/runs/<run>-<run_id>)")
     w.add_argument("--no-progress", action="store_true", help="no progress bar")
     w.set_defaults(func=_cmd_sweep)
@@ -610,6 +624,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "rms_position_error_full / 1 mm)")
     _engine_options(t, "trials run")
     t.add_argument("--out", help="output folder (default: runs/<name>-tune)")
+    _study_options(t, "tell the sampler the trials in its trials.csv and run the rest of --trials")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.set_defaults(func=_cmd_tune)
     return p

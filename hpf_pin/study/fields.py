@@ -18,7 +18,8 @@ import yaml
 
 from ..errors import ConfigError
 
-__all__ = ["split_path", "get_path", "set_path", "with_values", "parse_assignment", "parse_values"]
+__all__ = ["split_path", "get_path", "set_path", "with_values", "parse_assignment", "parse_values", "same_path",
+           "check_distinct"]
 
 _PART = re.compile(r"^[A-Za-z0-9_+-][A-Za-z0-9_.+-]*$")
 MAX_VALUES = 10_000  # values of one --set field
@@ -158,3 +159,30 @@ def parse_assignment(text: str, option: str) -> tuple[str, str]:
     if not rest.strip():
         raise ConfigError(f"{option}: {field}=: no value after '='")
     return field, rest.strip()
+
+
+def _canonical(path: str) -> tuple[str, ...]:
+    return tuple(str(int(p)) if p.isdigit() else p for p in split_path(path))
+
+
+def same_path(a: str, b: str) -> bool:
+    """Whether two dotted paths name the same value (``plant.viscous.01`` is ``plant.viscous.1``)."""
+    return _canonical(a) == _canonical(b)
+
+
+def check_distinct(entries: list[tuple[str, str]]) -> None:
+    """ConfigError for two ``(field, option)`` entries that name one value, or one inside the other
+    (``controller.K_d`` and ``controller.K_d.0.1``): which would win is not the user's to guess."""
+    seen: list[tuple[tuple[str, ...], str, str]] = []
+    for field, option in entries:
+        key = _canonical(field)
+        for other, o_field, o_option in seen:
+            if key == other:
+                if {option, o_option} == {"--set", "--sample"}:
+                    raise ConfigError(f"--set/--sample: {field}: both swept and sampled; give it one or the other")
+                raise ConfigError(f"{option} {field}: given twice ({o_option} {o_field} too); give each field once")
+            short, long_ = (key, other) if len(key) < len(other) else (other, key)
+            if long_[:len(short)] == short:
+                raise ConfigError(f"{option} {field}, {o_option} {o_field}: one lies inside the other (which value "
+                                  "would win is not clear); give one of them")
+        seen.append((key, field, option))

@@ -11,8 +11,11 @@ In YAML, a ``sweep:`` section says the same as the command line::
       samples: 20
       seed: 1
 
-``--set`` and ``--sample`` add fields to the YAML's, or replace the same field's;
-``--samples`` and ``--seed`` replace its numbers. Draw k of a field comes from
+``--set`` and ``--sample`` add fields to the YAML's, or replace the YAML's entry for the
+same field (in ``set:`` or ``sample:``); a field given twice on the command line (``--set``
+twice, or ``--set`` and ``--sample``), or two fields one inside the other
+(``controller.K_d`` and ``controller.K_d.0.1``), is an error. ``--samples`` and ``--seed``
+replace its numbers. A study of more than 100 000 runs needs ``--yes``. Draw k of a field comes from
 ``numpy.random.default_rng([seed, k, crc32(field)])``: the same at every grid point and
 for every run (common random numbers), and independent of the other fields drawn.
 """
@@ -23,6 +26,7 @@ import functools
 import hashlib
 import itertools
 import json
+import math
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,11 +36,12 @@ import numpy as np
 
 from ..errors import ConfigError, HpfPinError
 from .distributions import Distribution, parse_distribution
-from .fields import get_path, parse_assignment, parse_values, split_path, with_values
+from .fields import check_distinct, get_path, parse_assignment, parse_values, same_path, split_path, with_values
 
-__all__ = ["Study", "RunTask", "load_study", "run_id", "MAX_RUNS"]
+__all__ = ["Study", "RunTask", "load_study", "run_id", "MAX_RUNS", "LARGE_STUDY"]
 
 MAX_RUNS = 1_000_000  # runs of one study
+LARGE_STUDY = 100_000  # runs (or a tuning's trials) above which a study needs --yes
 MAX_SAMPLES = 100_000
 MAX_CANDIDATES = 64  # combinations of choice() values tried by Study.validate
 
@@ -94,15 +99,20 @@ class Study:
         def n(k: int, one: str, many: str) -> str:
             return f"{k} {one if k == 1 else many}"
 
-        parts = [n(len(self.runs), "configured run", "configured runs"), n(len(self.points()), "grid point",
+        parts = [n(len(self.runs), "configured run", "configured runs"), n(self.n_points, "grid point",
                                                                          "grid points")]
         if self.sample:
             parts.append(n(self.samples, "draw", "draws"))
         return " x ".join(parts)
 
     @property
+    def n_points(self) -> int:
+        """The number of grid points (1 without a grid), not building them."""
+        return math.prod(len(v) for v in self.grid.values())
+
+    @property
     def size(self) -> int:
-        return len(self.runs) * len(self.points()) * max(1, self.samples)  # samples is 0 without draws
+        return len(self.runs) * self.n_points * max(1, self.samples)  # samples is 0 without draws
 
     def tasks(self) -> list[RunTask]:
         """Every run of the study, grid point by grid point (draws that do not validate carry ``error``)."""
@@ -221,7 +231,8 @@ def _count(value: Any, what: str, lo: int, hi: int) -> int:
     return value
 
 
-def _grid(sec: dict, sets: Sequence[str], source: str) -> dict[str, list]:
+def _grid(sec: dict, source: str) -> dict[str, list]:
+    """The YAML's sweep.set: {field: values}."""
     grid: dict[str, list] = {}
     yaml_set = {} if sec.get("set") is None else sec["set"]
     if not isinstance(yaml_set, dict):
@@ -232,13 +243,11 @@ def _grid(sec: dict, sets: Sequence[str], source: str) -> dict[str, list]:
         if not vals:
             raise ConfigError(f"{source}: sweep.set.{f}: an empty list of values (an empty grid runs nothing)")
         grid[str(f)] = vals
-    for text in sets:
-        f, rest = parse_assignment(text, "--set")
-        grid[f] = parse_values(rest, "--set", f)
     return grid
 
 
-def _distributions(sec: dict, samples: Sequence[str], source: str) -> dict[str, Distribution]:
+def _distributions(sec: dict, source: str) -> dict[str, Distribution]:
+    """The YAML's sweep.sample: {field: distribution}."""
     out: dict[str, Distribution] = {}
     yaml_sample = {} if sec.get("sample") is None else sec["sample"]
     if not isinstance(yaml_sample, dict):
@@ -247,16 +256,37 @@ def _distributions(sec: dict, samples: Sequence[str], source: str) -> dict[str, 
     for f, text in yaml_sample.items():
         split_path(str(f), f"{source}: sweep.sample")
         out[str(f)] = parse_distribution(text, f"{source}: sweep.sample.{f}")
-    for text in samples:
-        f, rest = parse_assignment(text, "--sample")
-        out[f] = parse_distribution(rest, f"--sample {f}")
     return out
 
 
+def _fields(sec: dict, sets: Sequence[str], samples: Sequence[str], source: str
+            ) -> tuple[dict[str, list], dict[str, Distribution]]:
+    """(grid, distributions): the YAML's sweep: section, each field the command line gives replacing the
+    YAML's entry for it (in set: or sample:). A field given twice on the command line (--set twice, --set and
+    --sample), or two fields one inside the other, is a ConfigError."""
+    grid, dists = _grid(sec, source), _distributions(sec, source)
+    origin = {**{f: f"{source}: sweep.set" for f in grid}, **{f: f"{source}: sweep.sample" for f in dists}}
+    check_distinct([(f, origin[f]) for f in grid] + [(f, origin[f]) for f in dists])
+    cli_set = [parse_assignment(t, "--set") for t in sets]
+    cli_sample = [parse_assignment(t, "--sample") for t in samples]
+    check_distinct([(f, "--set") for f, _ in cli_set] + [(f, "--sample") for f, _ in cli_sample])
+    for table, entries, option in ((grid, cli_set, "--set"), (dists, cli_sample, "--sample")):
+        for f, rest in entries:
+            for mine in (grid, dists):  # the YAML's entry for the same value goes (kept in place if spelt alike)
+                for key in [k for k in mine if same_path(k, f) and not (mine is table and k == f)]:
+                    del mine[key]
+            table[f] = parse_values(rest, "--set", f) if table is grid else parse_distribution(rest, f"--sample {f}")
+            origin[f] = option
+    check_distinct([(f, origin[f]) for f in grid] + [(f, origin[f]) for f in dists])  # a YAML field inside a CLI one
+    return grid, dists
+
+
 def load_study(path: str | Path, sets: Sequence[str] = (), samples: Sequence[str] = (), n: Optional[int] = None,
-               seed: Optional[int] = None, duration: Optional[float] = None, validate: bool = True) -> Study:
+               seed: Optional[int] = None, duration: Optional[float] = None, validate: bool = True,
+               yes: bool = False) -> Study:
     """Read a study from a YAML config and the command line's --set/--sample/--samples/--seed; every grid
-    point is validated (``validate``) before it returns."""
+    point is validated (``validate``) before it returns. More than :data:`LARGE_STUDY` runs need ``yes``
+    (the command's --yes)."""
     from ..config import read_config_data, run_mappings
 
     overrides = {"simulation.duration": duration} if duration is not None else None
@@ -265,11 +295,7 @@ def load_study(path: str | Path, sets: Sequence[str] = (), samples: Sequence[str
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: the top level must be a mapping, got {type(data).__name__}")
     sec = _section(data, source)
-    grid = _grid(sec, sets, source)
-    dists = _distributions(sec, samples, source)
-    both = sorted(set(grid) & set(dists))
-    if both:
-        raise ConfigError(f"--set/--sample: {both[0]}: both swept and sampled; give it one or the other")
+    grid, dists = _fields(sec, sets, samples, source)
     count = n if n is not None else sec.get("samples", 10 if dists else 0)
     count = _count(count, "--samples" if n is not None else f"{source}: sweep.samples", 1 if dists else 0,
                    MAX_SAMPLES)
@@ -284,8 +310,10 @@ def load_study(path: str | Path, sets: Sequence[str] = (), samples: Sequence[str
     name = str(data.get("name", path.stem))
     study = Study(name, source, path.resolve().parent, runs, grid, dists, count if dists else 0, the_seed)
     if study.size > MAX_RUNS:
-        raise ConfigError(f"--set/--sample: {study.size:.3g} runs ({len(runs)} runs x {len(study.points())} grid "
-                          f"points x {max(1, study.samples)} samples): at most {MAX_RUNS:.0e}")
+        raise ConfigError(f"--set/--sample: {study.size:.3g} runs ({study.plan()}): at most {MAX_RUNS:.0e}")
+    if study.size > LARGE_STUDY and not yes:
+        raise ConfigError(f"--set/--sample: {study.size} runs ({study.plan()}): a study of more than {LARGE_STUDY} "
+                          "runs needs --yes (every run's config is built and hashed before the first row: minutes)")
     for f in study.fields:  # a field the config does not have is caught with its name by validate()
         for _, mapping in runs:
             _check_reachable(mapping, f)

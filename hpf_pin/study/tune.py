@@ -34,11 +34,12 @@ import numpy as np
 
 from ..errors import ConfigError, HpfPinError
 from .distributions import Distribution, parse_distribution
-from .fields import get_path, parse_assignment, with_values
+from .fields import check_distinct, get_path, parse_assignment, with_values
 from .spec import RunTask, run_id
 from .worker import POSITION_SCALE, objective, objective_text, run_task
 
-__all__ = ["Param", "Tuning", "TuneOutcome", "load_tuning", "tuning_for", "run_tuning", "SPAN", "ALLOWED"]
+__all__ = ["Param", "Tuning", "TuneOutcome", "load_tuning", "tuning_for", "run_tuning", "read_trials",
+           "trials_header", "SPAN", "ALLOWED"]
 
 SPAN = 4.0  # default search range: value / SPAN to value * SPAN
 ALLOWED = "loguniform(a,b), uniform(a,b) or choice(a,b,...)"
@@ -179,10 +180,7 @@ def tuning_for(cfg, specs: Sequence[str] = (), trials: int = 32, seed: int = 0, 
     sim = build_scenario(cfg)
     data = _scenario_data(cfg)
     params = [_explicit(s, data) for s in specs] if specs else default_params(sim.config)
-    names = [p.field for p in params]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ConfigError(f"--param {dup[0]}: given twice")
+    check_distinct([(p.field, "--param") for p in params])  # a field twice, or one inside another
     if not params and not allow_empty:
         raise ConfigError(f"{source}: nothing to tune: {cfg.observer.type} + {cfg.controller.type} have no main "
                           "gains; give --param FIELD=DIST")
@@ -197,10 +195,15 @@ def tuning_for(cfg, specs: Sequence[str] = (), trials: int = 32, seed: int = 0, 
 
 
 def load_tuning(path, specs: Sequence[str] = (), trials: int = 32, seed: int = 0,
-                duration: Optional[float] = None, position_scale: float = POSITION_SCALE) -> Tuning:
-    """Read the scenario to tune and the --param specs; every bad input is a ConfigError, before any runs."""
+                duration: Optional[float] = None, position_scale: float = POSITION_SCALE, yes: bool = False) -> Tuning:
+    """Read the scenario to tune and the --param specs; every bad input is a ConfigError, before any runs.
+    More than :data:`~hpf_pin.study.spec.LARGE_STUDY` trials need ``yes`` (the command's --yes)."""
     from ..config import parse_config, read_config_data
+    from .spec import LARGE_STUDY
 
+    if trials > LARGE_STUDY and not yes:
+        raise ConfigError(f"--trials: {trials}: a tuning of more than {LARGE_STUDY} trials needs --yes (Optuna's "
+                          "sampler slows with every trial it has seen)")
     require_optuna()
     overrides = {"simulation.duration": duration} if duration is not None else None
     path, data = read_config_data(path, overrides)
@@ -284,16 +287,33 @@ def _value_text(p: Param, x: Any) -> str:
     return f"{x:.4g} x {p.base} = {np.round(p.value(x), 6).tolist()}"
 
 
-class _TrialsCsv:
-    """trials.csv, one row per finished trial, appended and flushed."""
+def trials_header(params: Sequence[Param]) -> list[str]:
+    """The columns of trials.csv for a tuning of ``params``."""
+    return ["number"] + [p.name for p in params] + ["J", "status"] + _METRICS + ["wall_time_s", "run_id", "error"]
 
-    def __init__(self, path: Path, params: list[Param]):
+
+def is_trials_header(header: Sequence[str]) -> bool:
+    """Whether ``header`` is a trials.csv's of some tuning (any fields, any version)."""
+    h = list(header)
+    return h[:1] == ["number"] and "J" in h and "status" in h and h[-3:] == ["wall_time_s", "run_id", "error"]
+
+
+class _TrialsCsv:
+    """trials.csv, one row per finished trial, appended and flushed; continued after the whole rows of a
+    scanned table (:func:`read_trials`) when given one."""
+
+    def __init__(self, path: Path, params: list[Param], scan=None):
+        from .table import reopen
+
         self.path, self.params = path, params
-        self.header = (["number"] + [p.name for p in params] + ["J", "status"] + _METRICS
-                       + ["wall_time_s", "run_id", "error"])
-        self.file = open(path, "w", newline="", encoding="utf-8")
-        self.writer = csv.writer(self.file)
-        self.writer.writerow(self.header)
+        self.header = trials_header(params)
+        if scan is not None:
+            self.file = reopen(path, scan, self.header)
+            self.writer = csv.writer(self.file)
+        else:
+            self.file = open(path, "w", newline="", encoding="utf-8")
+            self.writer = csv.writer(self.file)
+            self.writer.writerow(self.header)
         self.file.flush()
 
     def append(self, row: dict) -> None:
@@ -303,6 +323,79 @@ class _TrialsCsv:
 
     def close(self) -> None:
         self.file.close()
+
+
+# ------------------------------------------------------------------ resuming
+def read_trials(path: Path, tuning: Tuning) -> tuple[Any, list[dict]]:
+    """(the scanned table, its trials as TuneOutcome rows) of the trials.csv a tuning continues; (None, [])
+    when it has no whole row. ConfigError naming the line for a row that is not whole and valid, a table of
+    another tuning (other fields; trial 0 another config), or more trials than ``tuning.trials``."""
+    from .table import check_cells, fits, scan_table
+
+    path = Path(path)
+    if not (path.exists() or path.is_symlink()) or (path.is_file() and path.stat().st_size == 0):
+        return None, []
+    scan = scan_table(path)
+    if not scan.header:
+        return None, []
+    if not fits(scan.header, trials_header(tuning.params), _METRICS):
+        raise ConfigError(f"--resume: {path} has other columns than this tuning's (it searched other fields: "
+                          f"{', '.join(scan.header[1:scan.header.index('J')] if 'J' in scan.header else [])}); "
+                          "choose another --out")
+    check_cells(scan, ["number"], ["J", "wall_time_s", *_METRICS])
+    rows = [_trial_of(tuning, scan, i) for i in range(len(scan.rows))]
+    if len(rows) > tuning.trials:
+        raise ConfigError(f"--trials: {tuning.trials}: {path} holds {len(rows)} trials already; give --trials "
+                          f"{len(rows)} or more to continue it")
+    return scan, rows
+
+
+def _trial_of(tuning: Tuning, scan, i: int) -> dict:
+    """Row ``i`` of a scanned trials.csv as a TuneOutcome row (its cells checked)."""
+    from .table import DONE, _bad
+
+    cells, line = scan.rows[i], scan.lines[i]
+
+    def bad(what: str) -> ConfigError:
+        return _bad(scan.path, f"line {line}: ", what, "--resume")
+
+    number = int(cells["number"]) if cells["number"] else None
+    if number != i:
+        raise bad(f"trial {cells['number'] or '(none)'} where trial {i} belongs (trials.csv holds trials 0, 1, 2, "
+                  "... once each, in the order they were told)")
+    if cells["status"] not in DONE:
+        raise bad(f"status {cells['status'][:40]!r}: expected ok, diverged or failed")
+    if not cells["J"]:
+        raise bad("no J")
+    if i == 0:
+        rid = tuning.task(0, None).run_id
+        if cells["run_id"] != rid:
+            raise ConfigError(f"--resume: {scan.path}: line {line}: trial 0 ran another config (run_id "
+                              f"{cells['run_id'][:40]}, this tuning's {rid}: another config, --duration or robot); "
+                              "choose another --out")
+        values = {p.name: p.start for p in tuning.params}
+    else:
+        values = {p.name: _search_value(p, cells[p.name], bad) for p in tuning.params}
+    num = {k: (float(cells[k]) if cells.get(k) else None) for k in _METRICS + ["wall_time_s"]}
+    return {"number": i, "values": values, "J": float(cells["J"]), "status": cells["status"], **num,
+            "run_id": cells["run_id"], "error": cells["error"]}
+
+
+def _search_value(p: Param, text: str, bad) -> Any:
+    """The search variable's value in a trials.csv cell (as :func:`_cell` wrote it), within ``p``'s range."""
+    if p.dist.kind == "choice":
+        for v in p.dist.args:
+            if _cell(v) == text:
+                return v
+        raise bad(f"{p.name} {text[:40]!r}: not one of {p.dist.text}")
+    try:
+        x = float(text)
+    except ValueError:
+        raise bad(f"{p.name} {text[:40]!r}: not a number") from None
+    lo, hi = p.dist.bounds()
+    if not lo <= x <= hi:
+        raise bad(f"{p.name} {text[:40]!r}: outside {p.dist.text}")
+    return x
 
 
 def _cell(v: Any) -> str:
@@ -335,7 +428,10 @@ def startup_trials(trials: int) -> int:
     return min(10, max(1, trials // 4))
 
 
-def _study(tuning: Tuning):
+def _study(tuning: Tuning, done: Sequence[dict] = (), dists: Optional[dict] = None, whole_start: bool = True):
+    """The Optuna study of ``tuning``, trial 0 (the config as given) enqueued. A resumed tuning's finished
+    trials ``done`` are told to it first: trial 0 asked and told as a fresh run does, the others added with
+    their values and J (FAIL where the run did not give a finite J), so the sampler continues from them."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -346,7 +442,32 @@ def _study(tuning: Tuning):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a start value outside an explicit range is still trial 0's
         study.enqueue_trial(start, skip_if_exists=False)
+        for row in done:
+            if row["number"] == 0:
+                _tell(study, study.ask(dists), row, whole_start)
+                continue
+            J = _told(row, whole_start)
+            study.add_trial(optuna.trial.create_trial(
+                params=row["values"], distributions=dists, value=J,
+                state=optuna.trial.TrialState.COMPLETE if J is not None else optuna.trial.TrialState.FAIL))
     return study
+
+
+def _told(row: dict, whole_start: bool) -> Optional[float]:
+    """The J a trial's row tells the sampler, or None (told FAIL). Trial 0 ran the config as given; where
+    Optuna could not hold a start value (an array field, a value outside an explicit choice) it sampled one,
+    and J is not that value's."""
+    return row["J"] if math.isfinite(row["J"]) and (row["number"] != 0 or whole_start) else None
+
+
+def _tell(study, trial, row: dict, whole_start: bool) -> None:
+    from optuna.trial import TrialState
+
+    J = _told(row, whole_start)
+    if J is not None:
+        study.tell(trial, J)
+    else:
+        study.tell(trial, state=TrialState.FAIL)
 
 
 def _enqueueable(p: Param) -> bool:
@@ -356,22 +477,24 @@ def _enqueueable(p: Param) -> bool:
     return isinstance(p.start, (int, float)) and not isinstance(p.start, bool)
 
 
-def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> TuneOutcome:
+def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True, resume: bool = False) -> TuneOutcome:
     """Run the trials of ``tuning`` on ``engine`` (started); writes out/trials.csv as trials finish, then
-    out/tuned.yaml and out/report.md. Ctrl-C stops it; what finished is written."""
-    from optuna.trial import TrialState
-
+    out/tuned.yaml and out/report.md. Ctrl-C stops it; what finished is written. ``resume``: continue the
+    trials in out/trials.csv (:func:`read_trials`) up to ``tuning.trials``; the outputs cover them all."""
     from .sweep import progress_bar
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    study, dists = _study(tuning), {p.name: p.optuna() for p in tuning.params}
-    outcome, table = TuneOutcome(tuning), _TrialsCsv(out / "trials.csv", tuning.params)
+    dists = {p.name: p.optuna() for p in tuning.params}
+    whole_start = all(_enqueueable(p) for p in tuning.params)
+    scan, done = read_trials(out / "trials.csv", tuning) if resume else (None, [])
+    study = _study(tuning, done, dists, whole_start)
+    outcome, table = TuneOutcome(tuning, list(done)), _TrialsCsv(out / "trials.csv", tuning.params, scan)
     running: dict = {}  # in flight, in the order they were asked
     bar = progress_bar(tuning.trials, progress, tuning.name)
+    bar.update(len(done))
     t0 = time.perf_counter()
     failing = False
-    whole_start = all(_enqueueable(p) for p in tuning.params)
 
     def launch() -> None:
         trial = study.ask(dists)
@@ -381,7 +504,7 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
         running[fut] = (trial, task.values)
 
     try:
-        for _ in range(min(max(1, engine.workers), tuning.trials)):
+        for _ in range(min(max(1, engine.workers), tuning.trials - len(done))):
             launch()
         while running:  # told in the order asked, whatever finishes first: the same trials on every rerun
             fut = next(iter(running))
@@ -390,12 +513,7 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
             if raw.get("status") == "interrupted":
                 raise KeyboardInterrupt
             row = _trial_row(trial.number, values, raw, tuning.position_scale)
-            # trial 0 ran the config as given; where Optuna could not hold a start value (an array field, a
-            # value outside an explicit choice) it sampled one, and J is not that value's
-            if math.isfinite(row["J"]) and (trial.number != 0 or whole_start):
-                study.tell(trial, row["J"])
-            else:
-                study.tell(trial, state=TrialState.FAIL)
+            _tell(study, trial, row, whole_start)
             outcome.rows.append(row)
             table.append(row)
             best = outcome.best
