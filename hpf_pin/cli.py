@@ -3,8 +3,10 @@
     hpf-pin run [CONFIG] [--out DIR] [--duration S] [--viz [--zmq-url URL] [--viz-rate N] [--viz-wait]]
     hpf-pin compare CONFIG [--out DIR] [--duration S] [--workers N | --scheduler ADDRESS] [--tune N]
     hpf-pin sweep CONFIG [--set FIELD=V1,V2,...]... [--sample FIELD=DIST]... [--samples N] [--seed S]
-                  [--duration S] [--workers N | --scheduler ADDRESS] [--out DIR] [--resume] [--keep-logs]
+                  [--duration S] [--workers N | --scheduler ADDRESS] [--out DIR] [--resume | --overwrite] [--yes]
+                  [--keep-logs]
     hpf-pin tune CONFIG [--param FIELD=DIST]... [--trials N] [--seed S] [--duration S] [--workers N | --scheduler A]
+                 [--out DIR] [--resume | --overwrite] [--yes]
     hpf-pin inspect [CONFIG | ROBOT] [--json]
     hpf-pin view DIR [--html FILE] [--zmq-url URL] [--fps N]
     hpf-pin serve
@@ -368,7 +370,7 @@ def _cmd_compare(args) -> int:
 def _compare_tunings(args, cmp, out: Path) -> list:
     """compare --tune: each run's Tuning (checked now) and its output folders; [] without --tune."""
     from .guards import writable_dir
-    from .study.fair import comparison_tunings
+    from .study.fair import check_tune_folders, comparison_tunings
 
     if args.tune is None:
         if args.position_scale != 1.0:
@@ -387,6 +389,7 @@ def _compare_tunings(args, cmp, out: Path) -> list:
     for cfg in cmp.scenarios:
         writable_dir(out / "tune" / cfg.name, f"--out: tuning of run {cfg.name!r}")
         writable_dir(out / "tuned" / cfg.name, f"--out: tuned run {cfg.name!r}")
+    check_tune_folders(cmp, tunings, out / "tune")  # each an hpf-pin tune or empty, and not in use
     return tunings
 
 

@@ -14,7 +14,7 @@ from typing import Optional, Sequence
 from .tune import TuneOutcome, Tuning, _num, run_tuning, tuning_for
 from .worker import POSITION_SCALE, objective_text
 
-__all__ = ["comparison_tunings", "tune_comparison", "tuning_markdown"]
+__all__ = ["comparison_tunings", "check_tune_folders", "tune_comparison", "tuning_markdown"]
 
 
 def comparison_tunings(cmp, trials: int, seed: int = 0, command: str = "",
@@ -30,17 +30,33 @@ def comparison_tunings(cmp, trials: int, seed: int = 0, command: str = "",
             for cfg, d in zip(cmp.scenarios, full)]
 
 
+def check_tune_folders(cmp, tunings: Sequence[Tuning], out: Path) -> None:
+    """Before anything runs: each run's tuning folder out/<run>/ is new, empty or an hpf-pin tune (which the
+    comparison replaces), and no other command writes it (:mod:`.folder`); ConfigError naming the path."""
+    from .folder import tune_folder
+
+    for cfg, tuning in zip(cmp.scenarios, tunings):
+        if tuning.params:
+            with tune_folder(Path(out) / cfg.name, tuning, overwrite=True):
+                pass
+
+
 def tune_comparison(cmp, tunings: Sequence[Tuning], out: Path, engine, progress: bool = True):
     """(the ComparisonConfig with every run's scenario replaced by its tuned one, the TuneOutcome of each run
-    or None where nothing was searched). Each run's tuning is written to out/<run>/. Ctrl-C: KeyboardInterrupt
-    after the interrupted run's files are written."""
+    or None where nothing was searched). Each run's tuning is written to out/<run>/ (an earlier tuning there
+    replaced, the folder locked while it is written). Ctrl-C: KeyboardInterrupt after the interrupted run's
+    files are written."""
+    from .folder import tune_folder
+
     tuned, outcomes = [], []
     for cfg, tuning in zip(cmp.scenarios, tunings):
         if not tuning.params:
             tuned.append(cfg)
             outcomes.append(None)
             continue
-        res = run_tuning(tuning, Path(out) / cfg.name, engine, progress=progress)
+        with tune_folder(Path(out) / cfg.name, tuning, overwrite=True) as folder:
+            folder.begin()
+            res = run_tuning(tuning, Path(out) / cfg.name, engine, progress=progress)
         if res.interrupted:
             raise KeyboardInterrupt
         tuned.append(res.best_config().model_copy(update={"name": cfg.name}))
