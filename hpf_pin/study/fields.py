@@ -162,7 +162,7 @@ def parse_assignment(text: str, option: str) -> tuple[str, str]:
 
 
 def _canonical(path: str) -> tuple[str, ...]:
-    return tuple(str(int(p)) if p.isdigit() else p for p in split_path(path))
+    return tuple(str(int(p)) if p.isdigit() else p for p in str(path).strip().split("."))
 
 
 def same_path(a: str, b: str) -> bool:

@@ -179,8 +179,9 @@ def tuning_for(cfg, specs: Sequence[str] = (), trials: int = 32, seed: int = 0, 
 
     sim = build_scenario(cfg)
     data = _scenario_data(cfg)
+    # a field twice, or one inside another (checked first: which would win is the question, not each range)
+    check_distinct([(s.partition("=")[0].strip(), "--param") for s in specs if isinstance(s, str) and "=" in s])
     params = [_explicit(s, data) for s in specs] if specs else default_params(sim.config)
-    check_distinct([(p.field, "--param") for p in params])  # a field twice, or one inside another
     if not params and not allow_empty:
         raise ConfigError(f"{source}: nothing to tune: {cfg.observer.type} + {cfg.controller.type} have no main "
                           "gains; give --param FIELD=DIST")
