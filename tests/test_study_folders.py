@@ -426,6 +426,41 @@ def test_the_command_line_replaces_the_configs_sweep_entry(tmp_path):
     assert list(study.sample) == ["controller.K_fp"]
 
 
+def test_a_resumed_tuning_tells_the_sampler_every_finished_trial(tmp_path, monkeypatch):
+    """run_tuning(resume=True) on an in-process stand-in engine: the trials done are told to Optuna (trial 0
+    as asked, the others added with their values and J) and not run again; the rest runs to the budget."""
+    from hpf_pin.study import tune
+
+    from .test_study_units import _TuneEngine
+
+    ran = []
+
+    def result(task):  # a J that depends on the trial's values
+        ran.append(task.point)
+        k = float(task.values["controller.K_pp"])
+        return {"status": "ok", "rms_force_error_full": abs(k - 40.0), "rms_position_error_full": 1e-3,
+                "force_amplitude": 10.0, "run_id": task.run_id}
+
+    studies = []
+    real = tune._study
+    monkeypatch.setattr(tune, "_study", lambda *a: studies.append(real(*a)) or studies[-1])
+    first = tune.run_tuning(load_tuning(PAPER, trials=4), tmp_path, _TuneEngine(result), progress=False)
+    assert ran == [0, 1, 2, 3] and len(first.rows) == 4
+    data = (tmp_path / "trials.csv").read_bytes()
+    ran.clear()
+    res = tune.run_tuning(load_tuning(PAPER, trials=7), tmp_path, _TuneEngine(result), progress=False, resume=True)
+    assert ran == [4, 5, 6]  # the trials done are not run again
+    assert (tmp_path / "trials.csv").read_bytes().startswith(data)
+    assert [r["number"] for r in res.rows] == list(range(7)) and res.best["J"] == min(r["J"] for r in res.rows)
+    told = studies[-1].trials
+    assert [t.number for t in told] == list(range(7))
+    for t, r in zip(told[:4], first.rows):
+        assert t.value == pytest.approx(r["J"]) and t.state.name == "COMPLETE"
+        if t.number:
+            assert t.params == pytest.approx(r["values"])
+    assert "7 of 7 trials" in (tmp_path / "report.md").read_text()
+
+
 # ------------------------------------------------------------------ on the Dask engine
 def _run(argv: list[str]) -> tuple[int, str]:
     buf = io.StringIO()
@@ -473,7 +508,7 @@ def test_two_sweeps_on_one_folder_one_writes(tmp_path, capfd):
     values = "controller.K_fp=" + ",".join(str(v) for v in (40, 50, 60, 70, 80, 90))
     base = ["sweep", PAPER, "--set", values, "--duration", "1.5", "--no-progress", "--workers", "1", "--out",
             str(out)]
-    assert _run(["sweep", PAPER, "--set", "controller.K_fp=40,50", *FAST, "--workers", "1", "--out", str(out)])[0] == 0
+    assert _run(["sweep", PAPER, "--set", "controller.K_fp=40,50", *base[4:]])[0] == 0
     first = subprocess.Popen([sys.executable, "-m", "hpf_pin.cli", *base, "--resume"], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
     try:
@@ -503,7 +538,7 @@ def test_resume_of_an_older_table_rewrites_its_header(tmp_path):
     argv = ["sweep", PAPER, *FAST, "--workers", "1", "--out", str(out)]
     assert _run([*argv, "--set", "controller.K_fp=50,100"])[0] == 0
     (out / "study.json").unlink()  # written before the manifest, too
-    gone = ("rms_orientation_error", "chatter_torque_kink")
+    gone = ("rms_force_error_full", "steps")
     drop_columns(out / "results.csv", gone)
     old = _table(out / "results.csv")
     rc, stdout = _run([*argv, "--set", "controller.K_fp=50,100,150", "--resume"])
@@ -514,7 +549,7 @@ def test_resume_of_an_older_table_rewrites_its_header(tmp_path):
     assert len(rows) == 3 and len({r["run_id"] for r in rows}) == 3
     for before, after in zip(old, rows):
         assert {k: after[k] for k in before} == before and all(after[c] == "" for c in gone)
-    assert rows[2]["chatter_torque_kink"] != "" or rows[2]["status"] != "ok"
+    assert rows[2]["status"] == "ok" and float(rows[2]["rms_force_error_full"]) > 0 and rows[2]["steps"] == "500"
     import pyarrow.parquet as pq
 
     assert pq.read_table(out / "results.parquet").num_rows == 3

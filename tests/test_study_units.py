@@ -196,8 +196,8 @@ def test_tune_an_array_param_trial_0_is_not_told_at_a_value_it_did_not_run(tmp_p
     told = []
     real = tune._study
 
-    def spy(t):
-        study = real(t)
+    def spy(t, *rest):
+        study = real(t, *rest)
         orig = study.tell
 
         def tell(trial, value=None, state=None):

@@ -381,13 +381,13 @@ def test_bad_sweep_is_one_line_and_exit_2(argv, words, tmp_path, capfd):
     assert not (out / "results.csv").exists()
 
 
-def test_an_existing_table_needs_resume(tmp_path, capfd):
+def test_a_table_hpf_pin_did_not_write_is_refused(tmp_path, capfd):
     out = tmp_path / "o"
     out.mkdir()
     (out / "results.csv").write_text("run,point\n")
     capfd.readouterr()
-    _one_line(main(["sweep", PAPER, "--set", "controller.K_fp=1,2", *FAST, "--out", str(out)]), capfd,
-              ["results.csv exists", "--resume"])
+    _one_line(main(["sweep", PAPER, "--set", "controller.K_fp=1,2", *FAST, "--out", str(out), "--resume"]), capfd,
+              [f"{out / 'results.csv'}: not written by hpf-pin"])
     assert (out / "results.csv").read_text() == "run,point\n"
     assert sorted(p.name for p in out.iterdir()) == ["results.csv"]
 
