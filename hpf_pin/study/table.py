@@ -5,6 +5,13 @@ Columns: ``run``, ``point``, ``sample``, one per swept or drawn field (its dotte
 ``status`` (ok, diverged or failed), every metric (:data:`~hpf_pin.study.worker.METRICS`),
 ``diverged`` (the message, or empty), ``error`` (why a run failed), ``warnings``,
 ``wall_time_s`` (the run on its worker, build included), ``seed`` and ``run_id``.
+
+A resumed study reads its table strictly first (:func:`check_table`): a regular file of UTF-8 text, every
+whole row as many cells as the header, a result's status, each run_id once, numbers where numbers belong;
+else one error naming the file and the line, and the file is left as it is. A torn last row (an
+interrupted write: no newline after it) is cut and its run done again. A table written before some metric
+columns existed (its header this study's without them, in order) is rewritten with the whole header, those
+cells empty in its rows, as one new file renamed over it (:func:`reopen`).
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ from ..errors import ConfigError
 from .worker import METRICS
 
 __all__ = ["ResultsTable", "Scan", "columns", "read_rows", "scan_table", "check_table", "check_cells", "fits",
-           "is_results_header", "reopen", "DONE"]
+           "is_results_header", "is_empty", "reopen", "DONE"]
 
 _INTS = ("point", "sample", "seed", "steps", "torque_limit_steps")
 _TAIL = ["diverged", "error", "warnings", "wall_time_s", "seed", "run_id"]
@@ -150,6 +157,15 @@ def scan_table(path: Path, option: str = "--resume") -> Scan:
     return Scan(path, header, rows, lines, len(text.encode("utf-8")), len(data))
 
 
+def is_empty(path: Path) -> bool:
+    """Whether there is no table at ``path``: nothing there, or an empty regular file."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return True
+    return stat.S_ISREG(st.st_mode) and st.st_size == 0
+
+
 def fits(header: Sequence[str], want: Sequence[str], optional: Iterable[str]) -> bool:
     """Whether ``header`` is ``want`` or ``want`` without some of the ``optional`` columns (an older table,
     from before those metrics were added), in the same order."""
@@ -225,9 +241,7 @@ def check_table(out: Path, fields: Sequence[str], resume: bool) -> Optional[Scan
     without ``resume``, if it has other columns than a study of ``fields`` writes (an older table may lack some
     metric columns), or for any row that is not whole and valid (callable before an engine starts)."""
     path = Path(out) / "results.csv"
-    if not (path.exists() or path.is_symlink()):
-        return None
-    if path.is_file() and not path.is_symlink() and path.stat().st_size == 0:
+    if is_empty(path):
         return None
     if not resume:
         raise ConfigError(f"--out: {path} exists (a study ran there); pass --resume to continue it, "

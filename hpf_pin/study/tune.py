@@ -9,6 +9,12 @@ an array or matrix gain G (per joint, or the SPD matrix of an auto K_d) as one f
 the trial's value f G. ``--param FIELD=DIST`` searches a field explicitly instead: loguniform(a,b),
 uniform(a,b) or choice(a,b,...).
 
+``--resume`` continues a tuning from its trials.csv (:func:`read_trials`: every row whole and valid, trial 0
+the same config): its finished trials are told to a new Optuna study (trial 0 asked as a fresh run asks it,
+the others added with their values and J), so the sampler continues from them; they are not run again, the
+next trial numbers follow theirs, and tuned.yaml and report.md cover every trial. Trials in flight when the
+tuning stopped left no row and are not resumed: new ones take their numbers.
+
 Trial 0 is the config as given, so the best config is never worse than the start. The sampler models J
 after a quarter of the budget (:func:`startup_trials`), multivariate, with a constant liar for the trials in
 flight. ``engine.workers`` trials are in flight at a time: ask, submit, and tell each J (a diverged or failed
@@ -331,10 +337,10 @@ def read_trials(path: Path, tuning: Tuning) -> tuple[Any, list[dict]]:
     """(the scanned table, its trials as TuneOutcome rows) of the trials.csv a tuning continues; (None, [])
     when it has no whole row. ConfigError naming the line for a row that is not whole and valid, a table of
     another tuning (other fields; trial 0 another config), or more trials than ``tuning.trials``."""
-    from .table import check_cells, fits, scan_table
+    from .table import check_cells, fits, is_empty, scan_table
 
     path = Path(path)
-    if not (path.exists() or path.is_symlink()) or (path.is_file() and path.stat().st_size == 0):
+    if is_empty(path):
         return None, []
     scan = scan_table(path)
     if not scan.header:
