@@ -571,3 +571,24 @@ def test_overwrite_replaces_only_the_studys_own_files(tmp_path):
     assert (out / "notes.txt").read_text() == "mine\n"
     assert [p.name for p in (out / "runs").iterdir()] == ["mine.txt"]  # the old run folders went, not the user's
     assert '"controller.K_pp"' in (out / "study.json").read_text()
+
+
+@pytest.mark.slow
+def test_compare_tune_folders_are_studies_with_one_writer(tmp_path, capfd):
+    """compare --tune: each run's tuning folder gets a study.json and is locked while written; a rerun replaces
+    it (the user's notes there stay); a tuning folder in use stops the comparison before anything runs."""
+    out = tmp_path / "case1"
+    argv = ["compare", str(CONFIGS / "paper_case1.yaml"), "--tune", "2", "--duration", "0.5", "--workers", "1",
+            "--out", str(out)]
+    assert _run(argv)[0] == 0
+    tune = out / "tune" / "NNO+HPFTC"
+    assert '"kind": "tune"' in (tune / "study.json").read_text() and not (tune / LOCK).exists()
+    (tune / "notes.txt").write_text("mine\n")
+    before = snapshot(out / "tune")
+    with holder(tune) as proc:
+        capfd.readouterr()
+        rc, _ = _run(argv)
+        _one_line(rc, capfd, [f"--out: {tune} is in use", f"PID {proc.pid}"])
+    assert {k: v for k, v in snapshot(out / "tune").items() if LOCK not in k} == before
+    assert _run(argv)[0] == 0
+    assert (tune / "notes.txt").read_text() == "mine\n" and len(_table(tune / "trials.csv")) == 2
