@@ -381,13 +381,13 @@ def test_a_tuning_above_the_bound_needs_yes(tmp_path, capfd):
 # ------------------------------------------------------------------ a field given twice
 TWICE = [
     ("set-twice", ["--set", "controller.K_fp=50", "--set", "controller.K_fp=100"], ["--set controller.K_fp: given "
-                                                                                   "twice"]),
+                                                                                   "twice; give each field once"]),
     ("sample-twice", ["--sample", "controller.K_fp=uniform(50,60)", "--sample", "controller.K_fp=uniform(1,2)"],
      ["--sample controller.K_fp: given twice"]),
     ("set-and-sample", ["--set", "controller.K_fp=50", "--sample", "controller.K_fp=uniform(1,2)"],
      ["controller.K_fp: both swept and sampled"]),
     ("same-index-spelt-twice", ["--set", "plant.viscous.1=1,2", "--set", "plant.viscous.01=3"],
-     ["--set plant.viscous.01: given twice (--set plant.viscous.1 too)"]),
+     ["--set plant.viscous.01: given twice (also as --set plant.viscous.1)"]),
     ("one-inside-another", ["--set", "plant.viscous=[1,1],[2,2]", "--set", "plant.viscous.1=3"],
      ["--set plant.viscous.1, --set plant.viscous: one lies inside the other"]),
 ]

@@ -180,7 +180,8 @@ def check_distinct(entries: list[tuple[str, str]]) -> None:
             if key == other:
                 if {option, o_option} == {"--set", "--sample"}:
                     raise ConfigError(f"--set/--sample: {field}: both swept and sampled; give it one or the other")
-                raise ConfigError(f"{option} {field}: given twice ({o_option} {o_field} too); give each field once")
+                also = "" if (o_field, o_option) == (field, option) else f" (also as {o_option} {o_field})"
+                raise ConfigError(f"{option} {field}: given twice{also}; give each field once")
             short, long_ = (key, other) if len(key) < len(other) else (other, key)
             if long_[:len(short)] == short:
                 raise ConfigError(f"{option} {field}, {o_option} {o_field}: one lies inside the other (which value "
