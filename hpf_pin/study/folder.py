@@ -208,10 +208,13 @@ class StudyFolder:
             raise
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, kind, *exc) -> None:
         try:
             if self.began:
-                self._write_manifest()
+                self._write_manifest()  # the files written by now
+        except Exception:
+            if kind is None:
+                raise  # else the error on its way out is the one to tell
         finally:
             self.lock.release()
 
