@@ -32,15 +32,20 @@ def comparison_tunings(cmp, trials: int, seed: int = 0, command: str = "",
 
 def tune_comparison(cmp, tunings: Sequence[Tuning], out: Path, engine, progress: bool = True):
     """(the ComparisonConfig with every run's scenario replaced by its tuned one, the TuneOutcome of each run
-    or None where nothing was searched). Each run's tuning is written to out/<run>/. Ctrl-C: KeyboardInterrupt
-    after the interrupted run's files are written."""
+    or None where nothing was searched). Each run's tuning is written to out/<run>/ (an earlier tuning there
+    replaced, the folder locked while it is written). Ctrl-C: KeyboardInterrupt after the interrupted run's
+    files are written."""
+    from .folder import tune_folder
+
     tuned, outcomes = [], []
     for cfg, tuning in zip(cmp.scenarios, tunings):
         if not tuning.params:
             tuned.append(cfg)
             outcomes.append(None)
             continue
-        res = run_tuning(tuning, Path(out) / cfg.name, engine, progress=progress)
+        with tune_folder(Path(out) / cfg.name, tuning, overwrite=True) as folder:
+            folder.begin()
+            res = run_tuning(tuning, Path(out) / cfg.name, engine, progress=progress)
         if res.interrupted:
             raise KeyboardInterrupt
         tuned.append(res.best_config().model_copy(update={"name": cfg.name}))
