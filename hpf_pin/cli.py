@@ -13,7 +13,8 @@
 Errors become one line on stderr and a non-zero exit: 2 for bad input (config, URDF,
 arguments, paths, run folders), 1 for a `run` that diverged, a failed write (a full disk)
 or an internal error (compare, sweep and tune exit 0 when they complete, whatever their
-runs do), 130 for Ctrl-C and 143 for SIGTERM (handled like Ctrl-C);
+runs do, and 1 when their Dask cluster is lost: the rows so far kept), 130 for Ctrl-C
+and 143 for SIGTERM (handled like Ctrl-C);
 whatever was computed before is written first. Every warning is one line, printed
 once, as ``hpf-pin: warning: ...``.
 """
@@ -31,11 +32,11 @@ import warnings
 from pathlib import Path
 from typing import Iterator, Optional, Sequence
 
-from .errors import ConfigError, HpfPinError, HpfPinWarning
+from .errors import ClusterError, ConfigError, HpfPinError, HpfPinWarning
 
 __all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED"]
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2  # success; diverged, I/O or internal error; bad input
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2  # success; diverged, I/O, lost cluster or internal error; bad input
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # Ctrl-C (SIGINT); SIGTERM (128 + the signal's number)
 _SIGNALS = {"terminated": False}  # set by the SIGTERM handler of main()
 
@@ -340,7 +341,7 @@ def _cmd_compare(args) -> int:
         names = ", ".join(c.name for c in cmp.scenarios)
         for msg in late:
             _say("warning", msg)
-        engine = _engine(args)
+        engine = _engine(args, out / "dask.log")
         if engine.scheduler is None and engine.requested is None:
             engine.requested = default_workers() if tunings else min(len(cmp.scenarios), default_workers())
         with engine:
@@ -416,13 +417,13 @@ def _compare_tuned(args, cmp, tuned, tunings: list, entries: list, out: Path, en
     return tuned_entries
 
 
-def _engine(args):
-    """The Dask engine of --workers / --scheduler (not started)."""
+def _engine(args, log: Optional[Path] = None):
+    """The Dask engine of --workers / --scheduler (not started); Dask's own output goes to ``log``."""
     from .engine import Engine
 
     if args.scheduler and args.workers is not None:
         raise ConfigError("--workers, --scheduler: give one or the other (a scheduler's cluster has its own workers)")
-    return Engine(workers=args.workers, scheduler=args.scheduler)
+    return Engine(workers=args.workers, scheduler=args.scheduler, log=log)
 
 
 @contextlib.contextmanager
@@ -460,7 +461,7 @@ def _cmd_sweep(args) -> int:
     from .study.table import check_table
 
     check_table(out, study.fields, args.resume)  # before the engine starts: its error is the only line
-    engine = _engine(args)
+    engine = _engine(args, out / "dask.log")
     with _pruned_on_failure(out), engine:  # a scheduler that cannot be reached is one error line, before any other
         print(f"hpf-pin: sweep {study.name}: {study.size} runs ({study.plan()}) on {engine.describe()}",
               file=sys.stderr, flush=True)
@@ -486,7 +487,7 @@ def _cmd_tune(args) -> int:
     tuning = load_tuning(args.config, args.param or (), trials=args.trials, seed=args.seed, duration=args.duration,
                          position_scale=args.position_scale * 1e-3)
     out = _study_out(args, tuning.name, "tune")
-    engine = _engine(args)
+    engine = _engine(args, out / "dask.log")
     with _pruned_on_failure(out), engine:
         print(f"hpf-pin: tune {tuning.name}: {tuning.trials} trials of {tuning.describe()} on {engine.describe()}",
               file=sys.stderr, flush=True)
@@ -499,11 +500,22 @@ def _cmd_tune(args) -> int:
     return EXIT_OK
 
 
+def _scheduler(text: str) -> str:
+    """A Dask scheduler address the engine can connect to, as tcp://host:port (an argparse type)."""
+    from .engine import scheduler_address
+
+    try:
+        return scheduler_address(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _engine_options(parser, what: str) -> None:
-    parser.add_argument("--workers", type=_workers, default=None,
+    engine = parser.add_mutually_exclusive_group()  # a scheduler's cluster has its own workers
+    engine.add_argument("--workers", type=_workers, default=None,
                         help=f"{what} on an embedded Dask LocalCluster of N processes, 1 to {MAX_WORKERS} "
                              "(default: the number of cores)")
-    parser.add_argument("--scheduler", metavar="ADDRESS",
+    engine.add_argument("--scheduler", metavar="ADDRESS", type=_scheduler,
                         help=f"{what} on the Dask cluster at ADDRESS (tcp://host:port; see the README)")
 
 
@@ -677,6 +689,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             return args.func(args)
         except SystemExit as exc:  # argparse: --help (0) or a usage error (2, its line already printed)
             return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_BAD_INPUT)
+        except ClusterError as exc:  # the input was fine; the cluster went (what finished is written)
+            _say("error", exc)
+            return EXIT_FAILED
         except HpfPinError as exc:
             _say("error", exc)
             return EXIT_BAD_INPUT

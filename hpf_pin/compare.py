@@ -30,6 +30,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from .errors import ClusterError, RunLost
 from .metrics import error_signals
 from .runfolder import replacing, write_text
 
@@ -104,19 +105,22 @@ INTERRUPT_GRACE = 30.0  # [s] for the runs in flight to hand back their partial 
 def _run_all(cfgs, out: Path, engine, log) -> dict[str, dict]:
     """The results of the runs on ``engine`` (started), by name. As many runs are in flight as the engine
     has workers, so none waits in a queue; on KeyboardInterrupt the runs not started are dropped, and the
-    running ones (interrupted in their own processes, as Ctrl-C does) are collected with their partial logs."""
+    running ones (interrupted in their own processes, as Ctrl-C does) are collected with their partial logs.
+    A lost cluster, or a run whose worker kept dying: ClusterError (the finished runs' folders stay)."""
     results: dict[str, dict] = {}
-    pending, running = list(cfgs), []
-    done, workers = engine.as_completed(), max(1, engine.workers)
+    pending, running = list(cfgs), {}
+    workers = max(1, engine.workers)
     try:
         while pending or running:
             while pending and len(running) < workers:
-                fut = engine.submit(_run_one, pending.pop(0), str(out), engine.stop_name)
-                running.append(fut)
-                done.add(fut)
-            fut = next(done)
-            running.remove(fut)
-            _collect(fut.result(), results, log)
+                cfg = pending.pop(0)
+                running[engine.submit(_run_one, cfg, str(out), engine.stop_name)] = cfg
+            fut = engine.first_done(list(running))
+            cfg = running.pop(fut)
+            try:
+                _collect(engine.result(fut), results, log)
+            except RunLost as exc:
+                raise ClusterError(f"run {cfg.name!r}: {exc}", exc.lost) from None
     except KeyboardInterrupt:
         engine.stop()
         end = time.monotonic() + INTERRUPT_GRACE
@@ -125,7 +129,12 @@ def _run_all(cfgs, out: Path, engine, log) -> dict[str, dict]:
         for fut in running:
             if fut.status == "finished":
                 _collect(fut.result(), results, log)
-        engine.client.cancel(running, force=True)
+    except ClusterError as exc:
+        done = ", ".join(results) or "none"
+        raise ClusterError(f"{exc} after {len(results)} of {len(cfgs)} runs; the folders of those that finished "
+                           f"({done}) are in {out}; run the comparison again for the whole of it", exc.lost) from None
+    finally:
+        engine.cancel(list(running))
     return results
 
 

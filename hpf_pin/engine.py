@@ -5,6 +5,12 @@ thread each) starts and stops with the :class:`Engine`. With ``scheduler``
 (``tcp://host:port``), the runs go to an existing Dask cluster, whose workers must have
 hpf_pin installed (the same version; see the README). A task is a function of this
 package and its arguments; it returns a plain result, and catches its own errors.
+
+A cluster that breaks stops the command within a stated bound (:data:`NO_WORKERS_TIMEOUT`,
+:data:`SCHEDULER_TIMEOUT`) with one :class:`~hpf_pin.errors.ClusterError`; a run whose worker died
+:data:`ALLOWED_FAILURES` + 1 times is :class:`~hpf_pin.errors.RunLost`. With a ``log`` path, Dask's own
+logging (and tornado's and asyncio's, which it runs on), and the embedded workers' stdout and stderr,
+go to that file, not to the terminal.
 """
 
 from __future__ import annotations
@@ -16,17 +22,37 @@ import os
 import re
 import signal
 import threading
+import time
 import uuid
-from typing import Any, Callable, Iterable, Iterator, Optional
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
 
-from .errors import ConfigError
+from .errors import ClusterError, ConfigError, RunLost
 
-__all__ = ["Engine", "default_workers", "check_scheduler_address", "stop_check", "run_stoppable"]
+__all__ = ["Engine", "default_workers", "check_scheduler_address", "scheduler_address", "stop_check",
+           "run_stoppable", "NO_WORKERS_TIMEOUT", "SCHEDULER_TIMEOUT", "ALLOWED_FAILURES"]
 
-_ADDRESS = re.compile(r"^(tcp|tls|inproc|ws|wss)://[^\s/]+(:\d{1,5})?$")
 CONNECT_TIMEOUT = 20.0  # [s] to reach a scheduler and see a worker
-PROBE_TIMEOUT = 5.0  # [s] to open a TCP connection to the scheduler's port
+PROBE_TIMEOUT = 5.0  # [s] to open a TCP connection to the scheduler's port; for one health query
 DEFAULT_PORT = 8786  # a Dask scheduler's
+# How long the engine bears a broken cluster before it stops the command (ClusterError):
+NO_WORKERS_TIMEOUT = 20.0  # [s] a cluster with no worker this long is lost (Dask itself would wait for good)
+SCHEDULER_TIMEOUT = 20.0  # [s] a scheduler that answers no health query this long is lost (one that closes
+#                           its connection, as a killed one does, is lost at once)
+ALLOWED_FAILURES = 3  # the embedded cluster reruns a run whose worker died this many times; the next death
+#                       makes it a failed row (KilledWorker). An external scheduler's own setting applies there
+HEALTH_INTERVAL = 1.0  # [s] between two health queries while the engine waits for a run
+POLL = 0.05  # [s] between two looks at the runs in flight
+CLOSE_TIMEOUT = 10.0  # [s] for the client, and then the embedded cluster, to close
+
+_HOST = re.compile(r"^(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_]([A-Za-z0-9_.-]*[A-Za-z0-9_])?)$")
+_UNUSABLE = {
+    "inproc": "an in-process address names a scheduler inside one Python process, not one this command can reach",
+    "tls": "TLS needs certificates, which the engine does not take",
+    "ws": "the engine does not speak Dask's websocket protocol",
+    "wss": "the engine does not speak Dask's websocket protocol",
+    "ucx": "the engine does not speak UCX",
+}
 
 
 def default_workers() -> int:
@@ -37,14 +63,36 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def scheduler_address(address: str) -> str:
+    """``tcp://host:port`` of ``address`` (``host:port`` gets ``tcp://``, a bare host Dask's port 8786);
+    ValueError, saying why, for anything the engine cannot connect to, before any connection is tried."""
+    text = str(address).strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    scheme = scheme.lower()
+    expected = "expected tcp://host:port, such as tcp://10.0.0.5:8786"
+    if scheme != "tcp":
+        why = _UNUSABLE.get(scheme, f"{scheme}:// is not an address the engine connects to")
+        raise ValueError(f"{address!r}: {why}; {expected}")
+    if rest.startswith("["):  # an IPv6 address: [::1]:8786
+        host, _, tail = rest.partition("]")
+        host, (colon, port) = host + "]", (tail[:1], tail[1:]) if tail else (":", str(DEFAULT_PORT))
+    else:
+        host, colon, port = rest.partition(":")
+        port = port if colon else str(DEFAULT_PORT)
+        colon = ":"
+    if colon != ":" or not _HOST.match(host) or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"{address!r}: not a host and port; {expected}")
+    return f"tcp://{host}:{int(port)}"
+
+
 def check_scheduler_address(address: str) -> str:
     """``tcp://host:port`` (a bare ``host:port`` gets ``tcp://``); ConfigError otherwise."""
-    text = address.strip()
-    if "://" not in text:
-        text = "tcp://" + text
-    if not _ADDRESS.match(text):
-        raise ConfigError(f"--scheduler: {address!r}: expected a Dask scheduler address such as tcp://10.0.0.5:8786")
-    return text
+    try:
+        return scheduler_address(address)
+    except ValueError as exc:
+        raise ConfigError(f"--scheduler: {exc}") from None
 
 
 async def _identity(address: str) -> str:
@@ -135,18 +183,102 @@ def run_stoppable(sim, stop: Optional[str] = None):
         return sim.run(hooks=[StopCheck(check)] if check else ())
 
 
+# ------------------------------------------------------------------ Dask's output
+_LOG_ROOTS = ("distributed", "tornado", "asyncio", "bokeh")  # the loggers of Dask and of what it runs on
+_LOG_FORMAT = "%(asctime)s %(process)d %(name)s %(levelname)s: %(message)s"
+# the embedded workers' preload (the text of a module, which Dask imports as each worker process starts,
+# before the worker logs anything): its stdout and stderr, Python's and C's, appended to the log file
+_WORKER_OUTPUT = """import os
+_fd = os.open({path!r}, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+os.dup2(_fd, 1)
+os.dup2(_fd, 2)
+os.close(_fd)
+"""
+
+
+class _DaskLog:
+    """While entered, the records of Dask's loggers (and tornado's and asyncio's) go to the file at ``path``
+    (appended; created on the first record), and to nothing else; left, each logger is as it was."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.existed = self.path.exists()
+        self.saved: list = []
+        self.handler = logging.FileHandler(self.path, mode="a", encoding="utf-8", delay=True)
+        self.handler.setFormatter(logging.Formatter(_LOG_FORMAT))
+
+    def open(self) -> "_DaskLog":
+        names = [n for n in list(logging.Logger.manager.loggerDict) if n.split(".")[0] in _LOG_ROOTS]
+        for name in sorted(set(names) | set(_LOG_ROOTS)):
+            logger = logging.getLogger(name)
+            root = name in _LOG_ROOTS
+            if root or logger.handlers or not logger.propagate:
+                self.saved.append((logger, list(logger.handlers), logger.propagate))
+                logger.handlers = [self.handler] if root else []
+                logger.propagate = not root  # a child's records reach its root's file
+        return self
+
+    def close(self) -> None:
+        for logger, handlers, propagate in reversed(self.saved):
+            logger.handlers, logger.propagate = handlers, propagate
+        self.saved = []
+        self.handler.close()
+
+    def discard(self) -> None:
+        """Remove the file if this engine made it (a start that failed: its error line says why)."""
+        if not self.existed:
+            with contextlib.suppress(OSError):
+                self.path.unlink()
+
+
+def _failure(engine: "Engine", exc: BaseException) -> Optional[BaseException]:
+    """The hpf_pin error for an exception a task's future raised that is the cluster's, not the task's
+    (a task catches its own errors): RunLost, ClusterError; None for any other."""
+    from distributed import CancelledError, KilledWorker
+    from distributed.scheduler import NoWorkerError
+
+    if isinstance(exc, KilledWorker):
+        return RunLost(f"worker died {exc.allowed_failures + 1} times running it (KilledWorker)")
+    if isinstance(exc, NoWorkerError):
+        return engine.no_workers()
+    if isinstance(exc, CancelledError):  # the client lost its scheduler (and cancelled every future), or ...
+        reason = getattr(exc, "reason", "unknown")
+        if reason == "scheduler-connection-lost" or engine.client is None or engine.client.status != "running":
+            return engine.scheduler_lost()
+        return ClusterError(f"the Dask cluster {engine.where} cancelled a run ({reason})")
+    if isinstance(exc, ImportError):  # unpickling the task on a worker: a task's own imports are its errors
+        return ClusterError(f"a worker of the Dask cluster {engine.where} cannot import hpf_pin "
+                            f"({type(exc).__name__}: {exc}); install the package on every worker (see the README)")
+    return None
+
+
 class Engine:
     """A Dask client on an embedded LocalCluster of ``workers`` processes, or on the cluster at ``scheduler``.
 
-    Use it as a context manager; :meth:`map_unordered` runs tasks and yields their results as they finish.
+    Use it as a context manager; :meth:`map_unordered` runs tasks and yields their results as they finish,
+    :meth:`result` waits for one. Both watch the cluster meanwhile: ClusterError once it is lost (no worker
+    for NO_WORKERS_TIMEOUT, a scheduler gone), RunLost for a run whose worker kept dying. ``log``: the file
+    that gets Dask's logging and the embedded workers' output (None: Dask's errors on stderr, as Dask does).
     """
 
-    def __init__(self, workers: Optional[int] = None, scheduler: Optional[str] = None):
+    def __init__(self, workers: Optional[int] = None, scheduler: Optional[str] = None,
+                 log: Optional[Path] = None):
         self.scheduler = check_scheduler_address(scheduler) if scheduler else None
         self.requested = workers
         self.cluster = None
         self.client = None
         self.stop_name = f"hpf-pin-stop-{uuid.uuid4().hex}"  # the Dask Event a task's runs poll (stop())
+        self.log = Path(log) if log is not None else None
+        self._log: Optional[_DaskLog] = None
+        self._started = False  # start() completed
+        self._checked_at = 0.0  # [s] monotonic, of the last health query
+        self._no_workers_since: Optional[float] = None
+        self._silent_since: Optional[float] = None
+
+    @property
+    def where(self) -> str:
+        """The cluster, in words: ``at tcp://host:port`` or ``embedded in this process``."""
+        return f"at {self.scheduler}" if self.scheduler else "embedded in this command"
 
     # ----------------------------------------------------------- lifetime
     def __enter__(self) -> "Engine":
@@ -161,21 +293,17 @@ class Engine:
         self.close()
 
     def start(self) -> None:
-        from distributed import Client, LocalCluster
+        from distributed import Client
 
-        quiet = logging.ERROR
-        for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny"):
-            logging.getLogger(name).setLevel(quiet)
+        if self.log is not None:
+            self._log = _DaskLog(self.log).open()
+        else:
+            for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny"):
+                logging.getLogger(name).setLevel(logging.ERROR)
         if self.scheduler is None:
-            n = self.requested or default_workers()
-            check_local_workers(n)
-            # no dashboard; the scheduler's HTTP routes on a free port (on 8787, the default, a second cluster
-            # would warn that the port is taken)
-            with _workers_ignore_sigint():  # Ctrl-C reaches the runs through stop(), not by killing the workers
-                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                                            silence_logs=quiet)
+            self._start_local()
             self.client = Client(self.cluster, set_as_default=False)
+            self._started = True
             return
         self._probe()
         try:
@@ -191,7 +319,26 @@ class Engine:
             raise ConfigError(f"--scheduler: {self.scheduler}: the scheduler has no workers after "
                               f"{CONNECT_TIMEOUT:g} s; start some with `dask worker {self.scheduler}`") from None
         self._check_workers()
+        self._started = True
 
+    def _start_local(self) -> None:
+        """The embedded LocalCluster: its scheduler gives up on a run after ALLOWED_FAILURES worker deaths and
+        on the runs after NO_WORKERS_TIMEOUT without a worker; its workers' output goes to the log file."""
+        import dask
+        from distributed import LocalCluster
+
+        n = self.requested or default_workers()
+        check_local_workers(n)
+        quiet = logging.WARNING if self.log is not None else logging.ERROR
+        extra = {"preload": [_WORKER_OUTPUT.format(path=str(self.log.resolve()))]} if self.log is not None else {}
+        config = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+                  "distributed.scheduler.no-workers-timeout": f"{NO_WORKERS_TIMEOUT:g}s"}
+        # no dashboard; the scheduler's HTTP routes on a free port (on 8787, the default, a second cluster
+        # would warn that the port is taken)
+        with dask.config.set(config), _workers_ignore_sigint():  # Ctrl-C reaches the runs through stop()
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                        silence_logs=quiet, **extra)
     def _probe(self) -> None:
         """A tcp:// address where nothing listens fails now (Dask's Client would retry for CONNECT_TIMEOUT)."""
         import socket
@@ -239,19 +386,33 @@ class Engine:
         """Ask every running task to end its run as Ctrl-C would (each keeps its log so far)."""
         from distributed import Event
 
+        if self.client is None or self.client.status != "running":
+            return  # the cluster already gone: nothing runs there that could be asked
         try:
             Event(self.stop_name, client=self.client).set()
-        except Exception:  # noqa: BLE001  (the cluster already gone)
+        except Exception:  # noqa: BLE001  (the cluster going meanwhile)
             pass
 
+    def cancel(self, futures: Sequence) -> None:
+        """Cancel ``futures`` (those not finished stop running), if the scheduler can still be told."""
+        if futures and self.client is not None and self.client.status == "running":
+            with contextlib.suppress(Exception):
+                self.client.cancel(list(futures), force=True)
+
     def close(self) -> None:
+        """Close the client, then the embedded cluster (each within CLOSE_TIMEOUT), then the log file."""
         for thing in (self.client, self.cluster):
             if thing is not None:
                 try:
-                    thing.close()
-                except Exception:  # noqa: BLE001  (closing after Ctrl-C may find it half gone)
+                    thing.close(timeout=CLOSE_TIMEOUT)
+                except BaseException:  # noqa: BLE001  (closing after Ctrl-C or a lost cluster may find it half gone)
                     pass
         self.client = self.cluster = None
+        log, self._log = self._log, None
+        if log is not None:
+            log.close()
+            if not self._started:
+                log.discard()  # a start that failed: its error says why, and the folder stays as it was
 
     # ----------------------------------------------------------- running
     @property
@@ -267,25 +428,102 @@ class Engine:
         """A future of ``fn(*args)`` (never cached: every call runs)."""
         return self.client.submit(fn, *args, pure=False)
 
-    def as_completed(self, futures=()):
-        """Dask's as_completed on this engine's client (``add`` more futures to it as they are made)."""
-        from distributed import as_completed
+    def scheduler_lost(self) -> ClusterError:
+        if self.scheduler is None:
+            return ClusterError("the embedded Dask cluster's scheduler stopped")
+        return ClusterError(f"the Dask scheduler at {self.scheduler} went away")
 
-        return as_completed(list(futures), loop=self.client.loop)
+    def no_workers(self) -> ClusterError:
+        if self.scheduler is None:
+            return ClusterError(f"the embedded Dask cluster has had no worker for {NO_WORKERS_TIMEOUT:g} s (its "
+                                "worker processes died and did not come back)")
+        return ClusterError(f"the Dask cluster at {self.scheduler} has had no worker for {NO_WORKERS_TIMEOUT:g} s")
 
-    def map_unordered(self, fn: Callable, items: Iterable, *args: Any) -> Iterator[tuple[int, Any]]:
-        """(index, ``fn(item, *args)``) of each item, as they finish. Leaving early (Ctrl-C, ``break``)
-        cancels what has not finished."""
-        from distributed import as_completed
-
-        futures = {}
-        for i, item in enumerate(items):
-            futures[self.submit(fn, item, *args)] = i
-        pending = set(futures)
+    def check(self) -> None:
+        """ClusterError if the cluster is lost: the scheduler gone or silent for SCHEDULER_TIMEOUT, or no
+        worker for NO_WORKERS_TIMEOUT. Asks the scheduler at most once per HEALTH_INTERVAL."""
+        now = time.monotonic()
+        if now - self._checked_at < HEALTH_INTERVAL:
+            return
+        self._checked_at = now
+        if self.client is None or self.client.status != "running":
+            raise self.scheduler_lost()
         try:
-            for fut in as_completed(list(futures), loop=self.client.loop):
-                pending.discard(fut)
-                yield futures[fut], fut.result()
+            count = self.client.sync(self.client.scheduler.identity, n_workers=0, callback_timeout=PROBE_TIMEOUT)
+            count = int(count["n_workers"])
+        except Exception:  # noqa: BLE001  (a timeout, a closed connection: the scheduler does not answer)
+            count = None
+        now = time.monotonic()
+        if count is None:
+            self._silent_since = self._silent_since or now
+            if now - self._silent_since > SCHEDULER_TIMEOUT:
+                raise ClusterError(f"the Dask scheduler {self.where} has not answered for {SCHEDULER_TIMEOUT:g} s")
+            return
+        self._silent_since = None
+        if count > 0:
+            self._no_workers_since = None
+            return
+        self._no_workers_since = self._no_workers_since or now
+        if now - self._no_workers_since > NO_WORKERS_TIMEOUT:
+            raise self.no_workers()
+
+    def _wait(self, ready: Callable[[], bool]) -> None:
+        """Back once ``ready()``; the cluster checked meanwhile (ClusterError once it is lost)."""
+        while not ready():
+            self.check()
+            time.sleep(POLL)
+
+    def result(self, fut) -> Any:
+        """The result of ``fut``, once it has one; RunLost if its worker kept dying, ClusterError if the
+        cluster is lost meanwhile; the task's own exception as it is."""
+        while True:
+            self._wait(fut.done)
+            try:
+                return fut.result(timeout=SCHEDULER_TIMEOUT)
+            except TimeoutError:
+                if fut.status == "error":
+                    raise
+                continue  # its result went with its worker before it was fetched: it runs again, watched
+            except BaseException as exc:  # noqa: BLE001
+                lost = _failure(self, exc)
+                if lost is None:
+                    raise
+                raise lost from None
+
+    def first_done(self, futures: Sequence):
+        """The first of ``futures`` to be done (finished, failed or cancelled), the cluster watched meanwhile."""
+        found: list = []
+
+        def ready() -> bool:
+            found[:] = [f for f in futures if f.done()][:1]
+            return bool(found)
+
+        self._wait(ready)
+        return found[0]
+
+    def map_unordered(self, fn: Callable, items: Iterable, *args: Any,
+                      lost: Optional[Callable[[Any, str], Any]] = None) -> Iterator[tuple[int, Any]]:
+        """(index, ``fn(item, *args)``) of each item, as they finish; for an item whose worker kept dying,
+        ``lost(item, reason)`` (None: RunLost is raised). ClusterError once the cluster is lost. Leaving
+        early (Ctrl-C, ``break``, an error) cancels what has not finished."""
+        from distributed import as_completed
+
+        items = list(items)
+        futures = {self.submit(fn, item, *args): i for i, item in enumerate(items)}
+        pending = set(futures)
+        done = as_completed(list(futures), loop=self.client.loop)
+        try:
+            while not done.is_empty():
+                self._wait(done.has_ready)
+                for fut in done.next_batch(block=False):
+                    pending.discard(fut)
+                    i = futures[fut]
+                    try:
+                        value = self.result(fut)
+                    except RunLost as exc:
+                        if lost is None:
+                            raise
+                        value = lost(items[i], str(exc))
+                    yield i, value
         finally:
-            if pending:
-                self.client.cancel(list(pending), force=True)
+            self.cancel(list(pending))

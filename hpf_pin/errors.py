@@ -14,6 +14,8 @@ __all__ = [
     "DimensionError",
     "DivergenceError",
     "ViewerError",
+    "ClusterError",
+    "RunLost",
     "HpfPinWarning",
 ]
 
@@ -54,6 +56,20 @@ class DivergenceError(HpfPinError, RuntimeError):
 
 class ViewerError(HpfPinError, RuntimeError):
     """The meshcat viewer could not start, connect, or load what it should show."""
+
+
+class ClusterError(HpfPinError, RuntimeError):
+    """The Dask cluster the runs were on is lost (its scheduler, or every worker for a while) or cannot run
+    hpf_pin: the command stops, keeping what finished. At the CLI: exit 1, not 2 (the input was fine)."""
+
+    def __init__(self, message: str, lost: str = ""):
+        super().__init__(message)
+        self.lost = lost or message  # what was lost, without what the command kept
+
+
+class RunLost(ClusterError):
+    """One run's worker died as many times as Dask retries it (its ``KilledWorker``): a failed run, not a lost
+    cluster; a study makes it a failed row and goes on."""
 
 
 class HpfPinWarning(RuntimeWarning):

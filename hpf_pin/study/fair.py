@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional, Sequence
 
+from ..errors import ClusterError
 from .tune import TuneOutcome, Tuning, _num, run_tuning, tuning_for
 from .worker import POSITION_SCALE, objective_text
 
@@ -33,14 +34,19 @@ def comparison_tunings(cmp, trials: int, seed: int = 0, command: str = "",
 def tune_comparison(cmp, tunings: Sequence[Tuning], out: Path, engine, progress: bool = True):
     """(the ComparisonConfig with every run's scenario replaced by its tuned one, the TuneOutcome of each run
     or None where nothing was searched). Each run's tuning is written to out/<run>/. Ctrl-C: KeyboardInterrupt
-    after the interrupted run's files are written."""
+    after the interrupted run's files are written; a lost cluster: ClusterError, after them too."""
     tuned, outcomes = [], []
     for cfg, tuning in zip(cmp.scenarios, tunings):
         if not tuning.params:
             tuned.append(cfg)
             outcomes.append(None)
             continue
-        res = run_tuning(tuning, Path(out) / cfg.name, engine, progress=progress)
+        try:
+            res = run_tuning(tuning, Path(out) / cfg.name, engine, progress=progress)
+        except ClusterError as exc:  # compare has no --resume: the tunings so far are kept, for the record
+            raise ClusterError(f"{exc.lost} while tuning run {cfg.name!r} ({len(outcomes)} of {len(tunings)} runs "
+                               f"tuned); the trials so far are in {out}; run the comparison again for the whole "
+                               "of it", exc.lost) from None
         if res.interrupted:
             raise KeyboardInterrupt
         tuned.append(res.best_config().model_copy(update={"name": cfg.name}))

@@ -7,9 +7,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..errors import ClusterError
 from .spec import RunTask, Study
 from .table import ResultsTable
-from .worker import run_task
+from .worker import lost_row, run_task
 
 __all__ = ["run_sweep", "SweepOutcome", "progress_bar"]
 
@@ -66,7 +67,7 @@ def run_sweep(study: Study, out: Path, engine, resume: bool = False, keep_logs: 
     bar = progress_bar(len(todo), progress, study.name)
     failing = False  # an error of the loop is on its way out: a report failing after it must not replace it
     try:
-        for _, row in engine.map_unordered(run_task, todo, logs, engine.stop_name):
+        for _, row in engine.map_unordered(run_task, todo, logs, engine.stop_name, lost=lost_row):
             if row.get("status") == "interrupted":
                 continue  # not a result: a resumed study runs it again
             table.append(row)
@@ -78,6 +79,10 @@ def run_sweep(study: Study, out: Path, engine, resume: bool = False, keep_logs: 
     except KeyboardInterrupt:
         outcome.interrupted = True
         engine.stop()  # the runs in flight end too (on a shared cluster they would run on)
+    except ClusterError as exc:  # the cluster is gone: say what it cost, once the table and reports are written
+        failing = True
+        raise ClusterError(f"{exc.lost} after {outcome.done} of {len(todo)} runs; every finished run is a row "
+                           f"of {table.path}; the same command with --resume runs the rest", exc.lost) from None
     except BaseException:
         failing = True
         raise

@@ -18,7 +18,6 @@ give the same trials on every rerun; a different number of workers gives other t
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import math
 import re
@@ -32,11 +31,11 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from ..errors import ConfigError, HpfPinError
+from ..errors import ClusterError, ConfigError, HpfPinError, RunLost
 from .distributions import Distribution, parse_distribution
 from .fields import get_path, parse_assignment, with_values
 from .spec import RunTask, run_id
-from .worker import POSITION_SCALE, objective, objective_text, run_task
+from .worker import POSITION_SCALE, lost_row, objective, objective_text, run_task
 
 __all__ = ["Param", "Tuning", "TuneOutcome", "load_tuning", "tuning_for", "run_tuning", "SPAN", "ALLOWED"]
 
@@ -378,18 +377,21 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
         values = None if trial.number == 0 else dict(trial.params)  # trial 0: the config as given
         task = tuning.task(trial.number, values)
         fut = engine.submit(run_task, task, None, engine.stop_name)
-        running[fut] = (trial, task.values)
+        running[fut] = (trial, task)
 
     try:
         for _ in range(min(max(1, engine.workers), tuning.trials)):
             launch()
         while running:  # told in the order asked, whatever finishes first: the same trials on every rerun
             fut = next(iter(running))
-            trial, values = running.pop(fut)
-            raw = fut.result()
+            trial, task = running.pop(fut)
+            try:
+                raw = engine.result(fut)  # the cluster watched meanwhile: ClusterError once it is lost
+            except RunLost as exc:
+                raw = lost_row(task, str(exc))
             if raw.get("status") == "interrupted":
                 raise KeyboardInterrupt
-            row = _trial_row(trial.number, values, raw, tuning.position_scale)
+            row = _trial_row(trial.number, task.values, raw, tuning.position_scale)
             # trial 0 ran the config as given; where Optuna could not hold a start value (an array field, a
             # value outside an explicit choice) it sampled one, and J is not that value's
             if math.isfinite(row["J"]) and (trial.number != 0 or whole_start):
@@ -406,13 +408,16 @@ def run_tuning(tuning: Tuning, out: Path, engine, progress: bool = True) -> Tune
     except KeyboardInterrupt:
         outcome.interrupted = True
         engine.stop()  # the trials in flight end too (on a shared cluster they would run on)
+    except ClusterError as exc:  # the cluster is gone: say what it cost, once the outputs are written
+        failing = True
+        raise ClusterError(f"{exc.lost} after {len(outcome.rows)} of {tuning.trials} trials; every finished "
+                           f"trial is a row of {table.path}; the same command with --resume continues",
+                           exc.lost) from None
     except BaseException:
         failing = True  # this error goes out, not one of the outputs written after it
         raise
     finally:
-        if running:
-            with contextlib.suppress(Exception):
-                engine.client.cancel(list(running), force=True)
+        engine.cancel(list(running))
         bar.close()
         table.close()
         outcome.elapsed_s = time.perf_counter() - t0

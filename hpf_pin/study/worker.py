@@ -9,7 +9,7 @@ from typing import Optional
 
 from ..errors import HpfPinError
 
-__all__ = ["run_task", "METRICS", "objective", "objective_text", "POSITION_SCALE"]
+__all__ = ["run_task", "lost_row", "METRICS", "objective", "objective_text", "POSITION_SCALE"]
 
 _WINDOWED = ["rms_force_error", "max_force_error", "rms_position_error", "max_position_error",
              "rms_velocity_estimation_error", "rms_position_estimation_error", "rms_orientation_error"]
@@ -42,8 +42,7 @@ def objective(row: dict, position_scale: float = POSITION_SCALE) -> float:
 def run_task(task, keep_logs: Optional[str] = None, stop: Optional[str] = None) -> dict:
     """The table row of one RunTask (a plain dict). Never raises for the run's own reasons."""
     t0 = time.perf_counter()
-    row = {"run": task.run, "point": task.point, "sample": task.sample, **task.values,
-           "seed": task.seed, "run_id": task.run_id, "diverged": "", "error": "", "warnings": ""}
+    row = _row(task)
     if task.error is not None:
         row.update(status="failed", error=" ".join(task.error.split()), wall_time_s=time.perf_counter() - t0)
         return row
@@ -58,6 +57,16 @@ def run_task(task, keep_logs: Optional[str] = None, stop: Optional[str] = None) 
     row["objective"] = objective(row) if row["status"] == "ok" else None
     row["wall_time_s"] = time.perf_counter() - t0
     return row
+
+
+def _row(task) -> dict:
+    return {"run": task.run, "point": task.point, "sample": task.sample, **task.values,
+            "seed": task.seed, "run_id": task.run_id, "diverged": "", "error": "", "warnings": ""}
+
+
+def lost_row(task, reason: str) -> dict:
+    """The failed row of a RunTask that never finished: its worker died each time it ran it (``reason``)."""
+    return {**_row(task), "status": "failed", "error": reason, "objective": None, "wall_time_s": None}
 
 
 def _run(task, keep_logs: Optional[str], stop: Optional[str]) -> dict:
