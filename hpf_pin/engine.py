@@ -197,8 +197,8 @@ os.close(_fd)
 
 
 class _DaskLog:
-    """While entered, the records of Dask's loggers (and tornado's and asyncio's) go to the file at ``path``
-    (appended; created on the first record), and to nothing else; left, each logger is as it was."""
+    """While open, the records of Dask's loggers (and tornado's and asyncio's) go to the file at ``path``
+    (appended; created on the first record), and to nothing else; closed, each logger is as it was."""
 
     def __init__(self, path: Path):
         self.path = Path(path)

@@ -1,0 +1,219 @@
+"""A sweep whose Dask cluster breaks mid-study, as the real CLI in a subprocess: on the embedded LocalCluster
+and on a ``dask scheduler`` with ``dask worker`` processes started here.
+
+Losing the cluster (the scheduler, every worker) stops the sweep within the engine's bound with one
+``hpf-pin: error:`` line naming what was lost and ``--resume``, exit 1, every row written kept byte for
+byte, and nothing of Dask's on the terminal; ``--resume`` on a fresh cluster then completes the study,
+each run once. Losing one worker costs nothing: Dask reruns its run elsewhere.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+from hpf_pin.engine import NO_WORKERS_TIMEOUT
+
+from .conftest import CONFIGS, ROOT
+from .test_sweep import _free_port, _listening, _stop
+
+pytestmark = pytest.mark.slow
+
+N = 16  # runs: about 1 s each on two workers, so a fault lands mid-study
+ARGV = ["sweep", str(CONFIGS / "paper_two_link.yaml"), "--set",
+        "controller.K_fp=" + ",".join(str(10 * k) for k in range(1, N + 1)), "--duration", "6", "--no-progress"]
+ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+SLACK = 45.0  # [s] beyond the engine's bound: the reports written, the cluster closed, on a busy machine
+
+
+def _start(argv: list[str]) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "hpf_pin.cli", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=ENV, start_new_session=True)
+
+
+def _rows(path: Path) -> list[dict]:
+    if not path.is_file():
+        return []
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def _wait_rows(p: subprocess.Popen, out: Path, n: int = 2, timeout: float = 180.0) -> None:
+    """Until the table has ``n`` rows (the study under way)."""
+    end = time.monotonic() + timeout
+    while len(_rows(out / "results.csv")) < n:
+        assert p.poll() is None, p.communicate()[1]
+        assert time.monotonic() < end, "no rows"
+        time.sleep(0.05)
+
+
+def _finish(p: subprocess.Popen, timeout: float) -> tuple[int, str, str]:
+    try:
+        out, err = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        out, err = p.communicate()
+        pytest.fail(f"still running after {timeout:g} s:\n{err}")
+    return p.returncode, out, err
+
+
+def _workers_of(p: subprocess.Popen) -> list[psutil.Process]:
+    """The embedded cluster's worker processes: the CLI's children that multiprocessing spawned (not its
+    resource tracker); their nannies are threads of the CLI's own event loop."""
+    found = []
+    with contextlib.suppress(psutil.NoSuchProcess):
+        for child in psutil.Process(p.pid).children(recursive=True):
+            with contextlib.suppress(psutil.NoSuchProcess):
+                if "spawn_main" in " ".join(child.cmdline()):
+                    found.append(child)
+    return found
+
+
+def _kill(procs) -> None:
+    for proc in procs:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            proc.kill()
+
+
+def _lost(rc: int, err: str, words: list[str]) -> str:
+    """The one error line of a lost cluster, with nothing of Dask's around it."""
+    assert rc == 1, err
+    lines = err.strip().splitlines()
+    errors = [ln for ln in lines if ln.startswith("hpf-pin: error:")]
+    assert len(errors) == 1, err
+    assert all(ln.startswith("hpf-pin: ") for ln in lines), err  # no log line, no traceback
+    assert "Traceback" not in err and "distributed" not in err, err
+    for w in words + ["--resume"]:
+        assert w in errors[0], (w, errors[0])
+    print(err)
+    return errors[0]
+
+
+def _kept_then_resumed(out: Path, before: bytes) -> None:
+    """The rows written before the fault are intact, and --resume on a fresh cluster runs each other run once."""
+    rows = _rows(out / "results.csv")
+    assert 2 <= len(rows) < N and len({r["run_id"] for r in rows}) == len(rows)
+    assert all(r["status"] == "ok" for r in rows), rows
+    done = subprocess.run([sys.executable, "-m", "hpf_pin.cli", *ARGV, "--workers", "2", "--out", str(out),
+                           "--resume"], capture_output=True, text=True, env=ENV, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert (out / "results.csv").read_bytes().startswith(before)
+    rows = _rows(out / "results.csv")
+    assert len(rows) == N and len({r["run_id"] for r in rows}) == N
+    assert sorted(float(r["controller.K_fp"]) for r in rows) == [10.0 * k for k in range(1, N + 1)]
+
+
+# ------------------------------------------------------------------ the embedded cluster
+def test_every_embedded_worker_killed_stops_the_sweep_and_resume_finishes_it(tmp_path):
+    out = tmp_path / "o"
+    p = _start([*ARGV, "--workers", "2", "--out", str(out)])
+    _wait_rows(p, out)
+    t0 = time.monotonic()
+    while p.poll() is None and time.monotonic() - t0 < NO_WORKERS_TIMEOUT + SLACK:  # each restarted one too
+        _kill(_workers_of(p))
+        time.sleep(0.02)
+    rc, _, err = _finish(p, 10)
+    assert time.monotonic() - t0 < NO_WORKERS_TIMEOUT + SLACK
+    line = _lost(rc, err, ["the embedded Dask cluster has had no worker for", f"of {N} runs", str(out)])
+    assert (out / "dask.log").stat().st_size > 0  # where Dask's own account went
+    assert "results.csv" in line and (out / "summary.md").is_file()
+    _kept_then_resumed(out, (out / "results.csv").read_bytes())
+
+
+def test_one_embedded_worker_killed_costs_nothing(tmp_path):
+    out = tmp_path / "o"
+    p = _start([*ARGV, "--workers", "2", "--out", str(out)])
+    _wait_rows(p, out)
+    _kill(_workers_of(p)[:1])  # its nanny starts another; its run runs again
+    rc, stdout, err = _finish(p, 240)
+    assert rc == 0, err
+    assert f"{N} runs in" in stdout and f"{N} ok" in stdout, stdout
+    assert all(ln.startswith("hpf-pin: ") for ln in err.strip().splitlines()), err
+    rows = _rows(out / "results.csv")
+    assert len(rows) == N and len({r["run_id"] for r in rows}) == N
+
+
+# ------------------------------------------------------------------ a scheduler and workers started here
+@contextlib.contextmanager
+def _cluster(tmp: Path, workers: int):
+    """``dask scheduler`` and ``workers`` ``dask worker`` processes (one worker process each, each its own
+    process group with its nanny): (address, scheduler, [worker]), all stopped at the end."""
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    dask = str(Path(sys.executable).parent / "dask")
+    procs = []
+    log = open(tmp / "cluster.log", "ab")
+    try:
+        procs.append(subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                       "--no-dashboard"], env=ENV, cwd=tmp, stdout=log, stderr=subprocess.STDOUT,
+                                      start_new_session=True))
+        end = time.monotonic() + 30
+        while not _listening(port):
+            assert procs[0].poll() is None and time.monotonic() < end, (tmp / "cluster.log").read_text()
+            time.sleep(0.1)
+        for _ in range(workers):
+            procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "1", "--nthreads", "1",
+                                           "--no-dashboard", "--local-directory", str(tmp / "scratch")],
+                                          env=ENV, cwd=tmp, stdout=log, stderr=subprocess.STDOUT,
+                                          start_new_session=True))
+        yield address, procs[0], procs[1:]
+    finally:
+        for proc in reversed(procs):
+            _stop(proc)
+        log.close()
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+
+
+def test_the_scheduler_killed_stops_the_sweep_and_resume_finishes_it(tmp_path):
+    out = tmp_path / "o"
+    with _cluster(tmp_path, 2) as (address, scheduler, _):
+        p = _start([*ARGV, "--scheduler", address, "--out", str(out)])
+        _wait_rows(p, out)
+        _kill_group(scheduler)
+        t0 = time.monotonic()
+        rc, _, err = _finish(p, SLACK)
+        before = (out / "results.csv").read_bytes()
+    assert time.monotonic() - t0 < SLACK
+    _lost(rc, err, [f"the Dask scheduler at {address} went away after", f"of {N} runs"])
+    _kept_then_resumed(out, before)
+
+
+def test_every_worker_killed_stops_the_sweep_and_resume_finishes_it(tmp_path):
+    out = tmp_path / "o"
+    with _cluster(tmp_path, 1) as (address, _, workers):
+        p = _start([*ARGV, "--scheduler", address, "--out", str(out)])
+        _wait_rows(p, out)
+        _kill_group(workers[0])  # its nanny with it: nothing brings it back
+        t0 = time.monotonic()
+        rc, _, err = _finish(p, NO_WORKERS_TIMEOUT + SLACK)
+        before = (out / "results.csv").read_bytes()
+    assert time.monotonic() - t0 < NO_WORKERS_TIMEOUT + SLACK
+    _lost(rc, err, [f"the Dask cluster at {address} has had no worker for {NO_WORKERS_TIMEOUT:g} s after",
+                    f"of {N} runs"])
+    _kept_then_resumed(out, before)
+
+
+def test_one_of_two_workers_killed_costs_nothing(tmp_path):
+    out = tmp_path / "o"
+    with _cluster(tmp_path, 2) as (address, _, workers):
+        p = _start([*ARGV, "--scheduler", address, "--out", str(out)])
+        _wait_rows(p, out)
+        _kill_group(workers[0])
+        rc, stdout, err = _finish(p, 240)
+    assert rc == 0, err
+    assert f"{N} runs in" in stdout and f"{N} ok" in stdout, stdout
+    rows = _rows(out / "results.csv")
+    assert len(rows) == N and len({r["run_id"] for r in rows}) == N
