@@ -332,7 +332,10 @@ class Engine:
         quiet = logging.WARNING if self.log is not None else logging.ERROR
         extra = {"preload": [_WORKER_OUTPUT.format(path=str(self.log.resolve()))]} if self.log is not None else {}
         config = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
-                  "distributed.scheduler.no-workers-timeout": f"{NO_WORKERS_TIMEOUT:g}s"}
+                  "distributed.scheduler.no-workers-timeout": f"{NO_WORKERS_TIMEOUT:g}s",
+                  # a worker holds only the run it runs (Dask's default, 1.1, queues a second one on it): its
+                  # death counts against that run alone
+                  "distributed.scheduler.worker-saturation": 1.0}
         # no dashboard; the scheduler's HTTP routes on a free port (on 8787, the default, a second cluster
         # would warn that the port is taken)
         with dask.config.set(config), _workers_ignore_sigint():  # Ctrl-C reaches the runs through stop()

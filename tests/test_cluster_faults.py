@@ -1,10 +1,11 @@
-"""A sweep whose Dask cluster breaks mid-study, as the real CLI in a subprocess: on the embedded LocalCluster
+"""Commands whose Dask cluster breaks mid-study, as the real CLI in a subprocess: on the embedded LocalCluster
 and on a ``dask scheduler`` with ``dask worker`` processes started here.
 
-Losing the cluster (the scheduler, every worker) stops the sweep within the engine's bound with one
+Losing the cluster (the scheduler, every worker) stops a sweep within the engine's bound with one
 ``hpf-pin: error:`` line naming what was lost and ``--resume``, exit 1, every row written kept byte for
 byte, and nothing of Dask's on the terminal; ``--resume`` on a fresh cluster then completes the study,
-each run once. Losing one worker costs nothing: Dask reruns its run elsewhere.
+each run once. Losing one worker costs nothing: Dask reruns its run elsewhere. A run that kills its worker
+each time it runs is a failed row (KilledWorker), and the study goes on; compare stops in one line.
 """
 
 from __future__ import annotations
@@ -21,7 +22,9 @@ from pathlib import Path
 import psutil
 import pytest
 
-from hpf_pin.engine import NO_WORKERS_TIMEOUT
+from hpf_pin.cli import main
+from hpf_pin.engine import ALLOWED_FAILURES, NO_WORKERS_TIMEOUT
+from hpf_pin.study.worker import run_task
 
 from .conftest import CONFIGS, ROOT
 from .test_sweep import _free_port, _listening, _stop
@@ -217,3 +220,77 @@ def test_one_of_two_workers_killed_costs_nothing(tmp_path):
     assert f"{N} runs in" in stdout and f"{N} ok" in stdout, stdout
     rows = _rows(out / "results.csv")
     assert len(rows) == N and len({r["run_id"] for r in rows}) == N
+
+
+def test_the_scheduler_killed_stops_compare_and_keeps_the_finished_runs(tmp_path):
+    out = tmp_path / "o"
+    with _cluster(tmp_path, 1) as (address, scheduler, _):
+        p = _start(["compare", str(CONFIGS / "paper_case1.yaml"), "--duration", "8", "--scheduler", address,
+                    "--out", str(out)])
+        head = []
+        for line in p.stderr:  # one run at a time (one worker): the first is done, the second under way
+            head.append(line)
+            if line.endswith(": done\n"):
+                break
+        first = head[-1].split(": ")[1]
+        _kill_group(scheduler)
+        rc, _, err = _finish(p, SLACK)
+    err = "".join(head) + err
+    assert rc == 1, err
+    lines = err.strip().splitlines()
+    assert all(ln.startswith("hpf-pin: ") for ln in lines) and "Traceback" not in err, err
+    assert [ln for ln in lines if ln.startswith("hpf-pin: error:")] == [
+        f"hpf-pin: error: the Dask scheduler at {address} went away after 1 of 3 runs; the folders of those that "
+        f"finished ({first}) are in {out}; run the comparison again for the whole of it"], err
+    assert sorted(p.name for p in (out / first).iterdir()) == ["config.yaml", "log.npz", "metrics.json", "run.json"]
+
+
+# ------------------------------------------------------------------ a run that kills its worker
+POISON = "hpf-pin test: this run kills its worker process"
+
+
+def _poisoned(task, *args):
+    """run_task, except that point 1 (sweep) or trial 1 (tune) kills its worker process, as a crash in a
+    compiled library would, every time it runs."""
+    if task.point == 1:
+        print(POISON, file=sys.stderr, flush=True)
+        os._exit(70)
+    return run_task(task, *args)
+
+
+def _output(rc: int, capfd) -> str:
+    _, err = capfd.readouterr()
+    assert rc == 0, err
+    assert all(ln.startswith("hpf-pin: ") for ln in err.strip().splitlines()), err  # Dask's account in dask.log
+    assert POISON not in err
+    return err
+
+
+KILLED = f"worker died {ALLOWED_FAILURES + 1} times running it (KilledWorker)"
+
+
+def test_a_run_that_kills_its_worker_is_a_failed_row(tmp_path, monkeypatch, capfd):
+    monkeypatch.setattr("hpf_pin.study.sweep.run_task", _poisoned)  # the workers import it from this module
+    out = tmp_path / "o"
+    capfd.readouterr()
+    rc = main(["sweep", str(CONFIGS / "paper_two_link.yaml"), "--set", "controller.K_fp=50,100,150", "--duration",
+               "1", "--workers", "2", "--no-progress", "--out", str(out)])
+    _output(rc, capfd)
+    rows = {int(r["point"]): r for r in _rows(out / "results.csv")}
+    assert sorted(rows) == [0, 1, 2]
+    assert rows[1]["status"] == "failed" and rows[1]["error"] == KILLED, rows[1]
+    assert rows[0]["status"] == rows[2]["status"] == "ok"
+    assert (out / "dask.log").read_text().count(POISON) == ALLOWED_FAILURES + 1  # each worker's own stderr
+
+
+def test_a_trial_that_kills_its_worker_is_a_failed_trial(tmp_path, monkeypatch, capfd):
+    monkeypatch.setattr("hpf_pin.study.tune.run_task", _poisoned)
+    out = tmp_path / "o"
+    capfd.readouterr()
+    rc = main(["tune", str(CONFIGS / "paper_two_link.yaml"), "--trials", "3", "--duration", "1", "--workers", "2",
+               "--no-progress", "--out", str(out)])
+    _output(rc, capfd)
+    trials = {int(r["number"]): r for r in _rows(out / "trials.csv")}
+    assert sorted(trials) == [0, 1, 2]
+    assert trials[1]["status"] == "failed" and trials[1]["error"] == KILLED, trials[1]
+    assert trials[0]["status"] == trials[2]["status"] == "ok"
