@@ -41,6 +41,7 @@ SCHEDULER_TIMEOUT = 20.0  # [s] a scheduler that answers no health query this lo
 #                           its connection, as a killed one does, is lost at once)
 ALLOWED_FAILURES = 3  # the embedded cluster reruns a run whose worker died this many times; the next death
 #                       makes it a failed row (KilledWorker). An external scheduler's own setting applies there
+FETCH_TIMEOUT = 120.0  # [s] to fetch a finished run's result (a worker that died holding it: the run reruns)
 HEALTH_INTERVAL = 1.0  # [s] between two health queries while the engine waits for a run
 POLL = 0.05  # [s] between two looks at the runs in flight
 CLOSE_TIMEOUT = 10.0  # [s] for the client, and then the embedded cluster, to close
@@ -277,7 +278,7 @@ class Engine:
 
     @property
     def where(self) -> str:
-        """The cluster, in words: ``at tcp://host:port`` or ``embedded in this process``."""
+        """The cluster, in words: ``at tcp://host:port`` or ``embedded in this command``."""
         return f"at {self.scheduler}" if self.scheduler else "embedded in this command"
 
     # ----------------------------------------------------------- lifetime
@@ -482,11 +483,12 @@ class Engine:
         while True:
             self._wait(fut.done)
             try:
-                return fut.result(timeout=SCHEDULER_TIMEOUT)
+                return fut.result(timeout=FETCH_TIMEOUT)
             except TimeoutError:
                 if fut.status == "error":
                     raise
-                continue  # its result went with its worker before it was fetched: it runs again, watched
+                self._checked_at = 0.0  # its result went with its worker before it was fetched: it runs again
+                self.check()
             except BaseException as exc:  # noqa: BLE001
                 lost = _failure(self, exc)
                 if lost is None:

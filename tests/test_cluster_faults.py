@@ -27,13 +27,12 @@ from hpf_pin.engine import ALLOWED_FAILURES, NO_WORKERS_TIMEOUT
 from hpf_pin.study.worker import run_task
 
 from .conftest import CONFIGS, ROOT
+from .test_bad_input import _one_line
 from .test_sweep import _free_port, _listening, _stop
 
-pytestmark = pytest.mark.slow
-
-N = 16  # runs: about 1 s each on two workers, so a fault lands mid-study
+N = 12  # runs of about 0.5 s: a fault lands mid-study
 ARGV = ["sweep", str(CONFIGS / "paper_two_link.yaml"), "--set",
-        "controller.K_fp=" + ",".join(str(10 * k) for k in range(1, N + 1)), "--duration", "6", "--no-progress"]
+        "controller.K_fp=" + ",".join(str(10 * k) for k in range(1, N + 1)), "--duration", "3", "--no-progress"]
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 SLACK = 45.0  # [s] beyond the engine's bound: the reports written, the cluster closed, on a busy machine
 
@@ -50,10 +49,10 @@ def _rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def _wait_rows(p: subprocess.Popen, out: Path, n: int = 2, timeout: float = 180.0) -> None:
+def _wait_rows(p: subprocess.Popen, out: Path, n: int = 2, timeout: float = 180.0, name: str = "results.csv"):
     """Until the table has ``n`` rows (the study under way)."""
     end = time.monotonic() + timeout
-    while len(_rows(out / "results.csv")) < n:
+    while len(_rows(out / name)) < n:
         assert p.poll() is None, p.communicate()[1]
         assert time.monotonic() < end, "no rows"
         time.sleep(0.05)
@@ -106,16 +105,57 @@ def _kept_then_resumed(out: Path, before: bytes) -> None:
     rows = _rows(out / "results.csv")
     assert 2 <= len(rows) < N and len({r["run_id"] for r in rows}) == len(rows)
     assert all(r["status"] == "ok" for r in rows), rows
+    t0 = time.monotonic()
     done = subprocess.run([sys.executable, "-m", "hpf_pin.cli", *ARGV, "--workers", "2", "--out", str(out),
                            "--resume"], capture_output=True, text=True, env=ENV, timeout=300)
     assert done.returncode == 0, done.stderr
+    print(f"resumed in {time.monotonic() - t0:.1f} s")
     assert (out / "results.csv").read_bytes().startswith(before)
     rows = _rows(out / "results.csv")
     assert len(rows) == N and len({r["run_id"] for r in rows}) == N
     assert sorted(float(r["controller.K_fp"]) for r in rows) == [10.0 * k for k in range(1, N + 1)]
 
 
+# ------------------------------------------------------------------ addresses the engine cannot use
+UNUSABLE = [("inproc://x", "an in-process address"), ("ws://127.0.0.1:8786", "websocket"),
+            ("wss://127.0.0.1:8786", "websocket"), ("tls://127.0.0.1:8786", "TLS needs certificates"),
+            ("ucx://127.0.0.1:8786", "UCX"), ("http://127.0.0.1:8786", "http:// is not an address"),
+            ("tcp://127.0.0.1:99999", "not a host and port"), ("tcp://127.0.0.1:8786/x", "not a host and port"),
+            ("tcp://:8786", "not a host and port"), ("a host:1", "not a host and port")]
+
+
+@pytest.mark.parametrize("address, why", UNUSABLE, ids=[a for a, _ in UNUSABLE])
+def test_an_address_the_engine_cannot_use_is_refused_at_once(address, why, tmp_path, capfd):
+    out = tmp_path / "o"
+    capfd.readouterr()
+    t0 = time.perf_counter()
+    _one_line(main(["sweep", str(CONFIGS / "paper_two_link.yaml"), "--set", "controller.K_fp=1,2", "--scheduler",
+                    address, "--out", str(out)]), capfd, ["argument --scheduler: ", repr(address), why,
+                                                          "expected tcp://host:port"])
+    assert time.perf_counter() - t0 < 5 and not out.exists()
+
+
+@pytest.mark.parametrize("command", [["tune", str(CONFIGS / "paper_two_link.yaml")],
+                                     ["compare", str(CONFIGS / "paper_case1.yaml")]])
+def test_compare_and_tune_refuse_it_too(command, tmp_path, capfd):
+    capfd.readouterr()
+    _one_line(main([*command, "--scheduler", "inproc://x", "--out", str(tmp_path / "o")]), capfd,
+              ["argument --scheduler: 'inproc://x'"])
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_engine_refuses_it_before_connecting():
+    from hpf_pin.engine import Engine
+    from hpf_pin.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="--scheduler: 'ws://h:1': the engine does not speak"):
+        Engine(scheduler="ws://h:1")
+    assert Engine(scheduler="127.0.0.1:9000").scheduler == "tcp://127.0.0.1:9000"
+    assert Engine(scheduler="tcp://[::1]").scheduler == "tcp://[::1]:8786"  # Dask's port
+
+
 # ------------------------------------------------------------------ the embedded cluster
+@pytest.mark.slow
 def test_every_embedded_worker_killed_stops_the_sweep_and_resume_finishes_it(tmp_path):
     out = tmp_path / "o"
     p = _start([*ARGV, "--workers", "2", "--out", str(out)])
@@ -125,6 +165,7 @@ def test_every_embedded_worker_killed_stops_the_sweep_and_resume_finishes_it(tmp
         _kill(_workers_of(p))
         time.sleep(0.02)
     rc, _, err = _finish(p, 10)
+    print(f"ended {time.monotonic() - t0:.1f} s after the first kill")
     assert time.monotonic() - t0 < NO_WORKERS_TIMEOUT + SLACK
     line = _lost(rc, err, ["the embedded Dask cluster has had no worker for", f"of {N} runs", str(out)])
     assert (out / "dask.log").stat().st_size > 0  # where Dask's own account went
@@ -132,6 +173,7 @@ def test_every_embedded_worker_killed_stops_the_sweep_and_resume_finishes_it(tmp
     _kept_then_resumed(out, (out / "results.csv").read_bytes())
 
 
+@pytest.mark.slow
 def test_one_embedded_worker_killed_costs_nothing(tmp_path):
     out = tmp_path / "o"
     p = _start([*ARGV, "--workers", "2", "--out", str(out)])
@@ -180,6 +222,7 @@ def _kill_group(proc: subprocess.Popen) -> None:
     proc.wait(timeout=10)
 
 
+@pytest.mark.slow
 def test_the_scheduler_killed_stops_the_sweep_and_resume_finishes_it(tmp_path):
     out = tmp_path / "o"
     with _cluster(tmp_path, 2) as (address, scheduler, _):
@@ -194,6 +237,7 @@ def test_the_scheduler_killed_stops_the_sweep_and_resume_finishes_it(tmp_path):
     _kept_then_resumed(out, before)
 
 
+@pytest.mark.slow
 def test_every_worker_killed_stops_the_sweep_and_resume_finishes_it(tmp_path):
     out = tmp_path / "o"
     with _cluster(tmp_path, 1) as (address, _, workers):
@@ -209,6 +253,25 @@ def test_every_worker_killed_stops_the_sweep_and_resume_finishes_it(tmp_path):
     _kept_then_resumed(out, before)
 
 
+@pytest.mark.slow
+def test_every_worker_killed_stops_tune(tmp_path):
+    """Its loop (ask, run, tell, in order) waits for one trial at a time: that wait is watched too."""
+    out = tmp_path / "o"
+    with _cluster(tmp_path, 1) as (address, _, workers):
+        p = _start(["tune", str(CONFIGS / "paper_two_link.yaml"), "--trials", "40", "--duration", "3", "--scheduler",
+                    address, "--no-progress", "--out", str(out)])
+        _wait_rows(p, out, name="trials.csv")
+        _kill_group(workers[0])
+        rc, _, err = _finish(p, NO_WORKERS_TIMEOUT + SLACK)
+    line = _lost(rc, err, [f"the Dask cluster at {address} has had no worker for {NO_WORKERS_TIMEOUT:g} s after",
+                           "of 40 trials", str(out / "trials.csv")])
+    trials = _rows(out / "trials.csv")
+    assert f"after {len(trials)} of 40" in line
+    assert 2 <= len(trials) < 40 and len({t["number"] for t in trials}) == len(trials)
+    assert all(t["status"] == "ok" for t in trials) and (out / "report.md").is_file()
+
+
+@pytest.mark.slow
 def test_one_of_two_workers_killed_costs_nothing(tmp_path):
     out = tmp_path / "o"
     with _cluster(tmp_path, 2) as (address, _, workers):
@@ -222,6 +285,7 @@ def test_one_of_two_workers_killed_costs_nothing(tmp_path):
     assert len(rows) == N and len({r["run_id"] for r in rows}) == N
 
 
+@pytest.mark.slow
 def test_the_scheduler_killed_stops_compare_and_keeps_the_finished_runs(tmp_path):
     out = tmp_path / "o"
     with _cluster(tmp_path, 1) as (address, scheduler, _):
@@ -269,6 +333,7 @@ def _output(rc: int, capfd) -> str:
 KILLED = f"worker died {ALLOWED_FAILURES + 1} times running it (KilledWorker)"
 
 
+@pytest.mark.slow
 def test_a_run_that_kills_its_worker_is_a_failed_row(tmp_path, monkeypatch, capfd):
     monkeypatch.setattr("hpf_pin.study.sweep.run_task", _poisoned)  # the workers import it from this module
     out = tmp_path / "o"
@@ -283,6 +348,7 @@ def test_a_run_that_kills_its_worker_is_a_failed_row(tmp_path, monkeypatch, capf
     assert (out / "dask.log").read_text().count(POISON) == ALLOWED_FAILURES + 1  # each worker's own stderr
 
 
+@pytest.mark.slow
 def test_a_trial_that_kills_its_worker_is_a_failed_trial(tmp_path, monkeypatch, capfd):
     monkeypatch.setattr("hpf_pin.study.tune.run_task", _poisoned)
     out = tmp_path / "o"

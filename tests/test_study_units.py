@@ -97,7 +97,7 @@ class _Engine:
     def __init__(self, fail_after: int | None = None):
         self.fail_after = fail_after
 
-    def map_unordered(self, fn, items, *args):
+    def map_unordered(self, fn, items, *args, lost=None):
         for i, item in enumerate(items):
             if self.fail_after is not None and i >= self.fail_after:
                 raise OSError(28, "No space left on device")
@@ -148,10 +148,11 @@ class _TuneEngine:
     def stop(self):
         pass
 
-    class client:  # noqa: N801
-        @staticmethod
-        def cancel(*a, **k):
-            pass
+    def cancel(self, futures):
+        pass
+
+    def result(self, fut):
+        return fut.result()
 
     def __init__(self, fn=None):
         self.fn = fn
@@ -230,7 +231,7 @@ def test_an_engine_that_fails_to_start_closes_what_it_started(monkeypatch):
         def __init__(self, *a, **k):
             pass
 
-        def close(self):
+        def close(self, timeout=None):
             closed.append("cluster")
 
     def client(*a, **k):

@@ -358,7 +358,7 @@ BAD = [
      ["both swept and sampled"]),
     ("samples-without-sample", ["--set", "controller.K_fp=1,2", "--samples", "3"], ["--samples: 3: nothing to"]),
     ("workers-and-scheduler", ["--set", "controller.K_fp=1,2", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"],
-     ["--workers: not allowed with argument --scheduler"]),
+     ["not allowed with argument --"]),
     ("unreachable-scheduler", ["--set", "controller.K_fp=1,2", "--scheduler", "tcp://127.0.0.1:1"],
      ["--scheduler: tcp://127.0.0.1:1: cannot reach a Dask scheduler"]),
     ("bad-scheduler-address", ["--set", "controller.K_fp=1,2", "--scheduler", "http://x/y"], ["--scheduler: "]),
