@@ -106,9 +106,10 @@ def _run_all(cfgs, out: Path, engine, log) -> dict[str, dict]:
     """The results of the runs on ``engine`` (started), by name. As many runs are in flight as the engine
     has workers, so none waits in a queue; on KeyboardInterrupt the runs not started are dropped, and the
     running ones (interrupted in their own processes, as Ctrl-C does) are collected with their partial logs.
-    A lost cluster, or a run whose worker kept dying: ClusterError (the finished runs' folders stay)."""
+    A lost cluster: ClusterError (the finished runs' folders stay); a run whose worker kept dying: the others
+    run on, then ClusterError."""
     results: dict[str, dict] = {}
-    pending, running = list(cfgs), {}
+    pending, running, lost = list(cfgs), {}, []
     workers = max(1, engine.workers)
     try:
         while pending or running:
@@ -120,7 +121,7 @@ def _run_all(cfgs, out: Path, engine, log) -> dict[str, dict]:
             try:
                 _collect(engine.result(fut), results, log)
             except RunLost as exc:
-                raise ClusterError(f"run {cfg.name!r}: {exc}", exc.lost) from None
+                lost.append(f"run {cfg.name!r}: {exc}")
     except KeyboardInterrupt:
         engine.stop()
         end = time.monotonic() + INTERRUPT_GRACE
@@ -135,6 +136,9 @@ def _run_all(cfgs, out: Path, engine, log) -> dict[str, dict]:
                            f"({done}) are in {out}; run the comparison again for the whole of it", exc.lost) from None
     finally:
         engine.cancel(list(running))
+    if lost:
+        raise ClusterError(f"{'; '.join(lost)}; the folders of the {len(results)} runs that finished are in {out}; "
+                           "run the comparison again for the whole of it")
     return results
 
 

@@ -86,7 +86,7 @@ def _kill(procs) -> None:
             proc.kill()
 
 
-def _lost(rc: int, err: str, words: list[str]) -> str:
+def _lost(rc: int, err: str, words: list[str], resume: bool = True) -> str:
     """The one error line of a lost cluster, with nothing of Dask's around it."""
     assert rc == 1, err
     lines = err.strip().splitlines()
@@ -94,9 +94,8 @@ def _lost(rc: int, err: str, words: list[str]) -> str:
     assert len(errors) == 1, err
     assert all(ln.startswith("hpf-pin: ") for ln in lines), err  # no log line, no traceback
     assert "Traceback" not in err and "distributed" not in err, err
-    for w in words + ["--resume"]:
+    for w in words + (["--resume"] if resume else []):
         assert w in errors[0], (w, errors[0])
-    print(err)
     return errors[0]
 
 
@@ -360,3 +359,28 @@ def test_a_trial_that_kills_its_worker_is_a_failed_trial(tmp_path, monkeypatch, 
     assert sorted(trials) == [0, 1, 2]
     assert trials[1]["status"] == "failed" and trials[1]["error"] == KILLED, trials[1]
     assert trials[0]["status"] == trials[2]["status"] == "ok"
+
+
+def _poisoned_run(cfg, out_dir: str, stop=None):
+    """compare's task, except that run HGO+NNBRHFPC kills its worker process every time it runs."""
+    from hpf_pin.compare import _run_one
+
+    if cfg.name == "HGO+NNBRHFPC":
+        print(POISON, file=sys.stderr, flush=True)
+        os._exit(70)
+    return _run_one(cfg, out_dir, stop)
+
+
+@pytest.mark.slow
+def test_a_compare_run_that_kills_its_worker_fails_compare_in_one_line_after_the_others(tmp_path, monkeypatch, capfd):
+    monkeypatch.setattr("hpf_pin.compare._run_one", _poisoned_run)
+    out = tmp_path / "o"
+    capfd.readouterr()
+    rc = main(["compare", str(CONFIGS / "paper_case1.yaml"), "--duration", "1", "--workers", "2", "--out", str(out)])
+    err = capfd.readouterr()[1]
+    _lost(rc, err, [f"run 'HGO+NNBRHFPC': {KILLED}; the folders of the 2 runs that finished are in {out}"],
+          resume=False)
+    assert POISON not in err
+    for name in ("HGO+IHPFC", "NNO+HPFTC"):  # the others ran on
+        assert (out / name / "metrics.json").is_file() and (out / name / "log.npz").is_file()
+    assert not (out / "comparison.json").exists()
