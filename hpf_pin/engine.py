@@ -89,7 +89,7 @@ def scheduler_address(address: str) -> str:
 
 
 def check_scheduler_address(address: str) -> str:
-    """``tcp://host:port`` (a bare ``host:port`` gets ``tcp://``); ConfigError otherwise."""
+    """:func:`scheduler_address`, with a ConfigError naming --scheduler for an address it refuses."""
     try:
         return scheduler_address(address)
     except ValueError as exc:
@@ -343,6 +343,7 @@ class Engine:
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                                         silence_logs=quiet, **extra)
+
     def _probe(self) -> None:
         """A tcp:// address where nothing listens fails now (Dask's Client would retry for CONNECT_TIMEOUT)."""
         import socket
@@ -409,7 +410,7 @@ class Engine:
             if thing is not None:
                 try:
                     thing.close(timeout=CLOSE_TIMEOUT)
-                except BaseException:  # noqa: BLE001  (closing after Ctrl-C or a lost cluster may find it half gone)
+                except (Exception, asyncio.CancelledError):  # noqa: BLE001  (after Ctrl-C or a lost cluster: half gone)
                     pass
         self.client = self.cluster = None
         log, self._log = self._log, None
@@ -489,7 +490,7 @@ class Engine:
                     raise
                 self._checked_at = 0.0  # its result went with its worker before it was fetched: it runs again
                 self.check()
-            except BaseException as exc:  # noqa: BLE001
+            except BaseException as exc:  # noqa: BLE001  (Dask's CancelledError is asyncio's, a BaseException)
                 lost = _failure(self, exc)
                 if lost is None:
                     raise
