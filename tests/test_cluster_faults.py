@@ -1,5 +1,7 @@
-"""Commands whose Dask cluster breaks mid-study, as the real CLI in a subprocess: on the embedded LocalCluster
-and on a ``dask scheduler`` with ``dask worker`` processes started here.
+"""Commands whose Dask cluster breaks mid-study: the real CLI in a subprocess whose cluster this test breaks
+(the embedded LocalCluster's worker processes; a ``dask scheduler`` and ``dask worker`` processes started
+here), or in-process with a task that kills its worker each time it runs. And the addresses the engine
+cannot use, refused at once (the fast tests here).
 
 Losing the cluster (the scheduler, every worker) stops a sweep within the engine's bound with one
 ``hpf-pin: error:`` line naming what was lost and ``--resume``, exit 1, every row written kept byte for
