@@ -30,6 +30,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from .errors import ClusterError, RunLost
 from .metrics import error_signals
 from .runfolder import replacing, write_text
 
@@ -101,22 +102,26 @@ def _run_one(cfg, out_dir: str, stop: Optional[str] = None) -> dict:
 INTERRUPT_GRACE = 30.0  # [s] for the runs in flight to hand back their partial logs after Ctrl-C
 
 
-def _run_all(cfgs, out: Path, engine, log) -> dict[str, dict]:
+def _run_all(cfgs, out: Path, engine, log, shown: Optional[Path] = None) -> dict[str, dict]:
     """The results of the runs on ``engine`` (started), by name. As many runs are in flight as the engine
     has workers, so none waits in a queue; on KeyboardInterrupt the runs not started are dropped, and the
-    running ones (interrupted in their own processes, as Ctrl-C does) are collected with their partial logs."""
+    running ones (interrupted in their own processes, as Ctrl-C does) are collected with their partial logs.
+    A lost cluster: ClusterError carrying the finished runs' results; a run whose worker kept dying: the others
+    run on, then the same."""
     results: dict[str, dict] = {}
-    pending, running = list(cfgs), []
-    done, workers = engine.as_completed(), max(1, engine.workers)
+    pending, running, lost = list(cfgs), {}, []
+    workers = max(1, engine.workers)
     try:
         while pending or running:
             while pending and len(running) < workers:
-                fut = engine.submit(_run_one, pending.pop(0), str(out), engine.stop_name)
-                running.append(fut)
-                done.add(fut)
-            fut = next(done)
-            running.remove(fut)
-            _collect(fut.result(), results, log)
+                cfg = pending.pop(0)
+                running[engine.submit(_run_one, cfg, str(out), engine.stop_name)] = cfg
+            fut = engine.first_done(list(running))
+            cfg = running.pop(fut)
+            try:
+                _collect(engine.result(fut), results, log)
+            except RunLost as exc:
+                lost.append(f"run {cfg.name!r}: {exc}")
     except KeyboardInterrupt:
         engine.stop()
         end = time.monotonic() + INTERRUPT_GRACE
@@ -125,8 +130,25 @@ def _run_all(cfgs, out: Path, engine, log) -> dict[str, dict]:
         for fut in running:
             if fut.status == "finished":
                 _collect(fut.result(), results, log)
-        engine.client.cancel(running, force=True)
+    except ClusterError as exc:
+        done = ", ".join(results) or "none"
+        raise _Partial(results, f"{exc} after {len(results)} of {len(cfgs)} runs; those that finished ({done}) are "
+                                f"in {shown or out} and its comparison.json; run the comparison again for the whole of "
+                                "it", exc.lost) from None
+    finally:
+        engine.cancel(list(running))
+    if lost:
+        raise _Partial(results, f"{'; '.join(lost)}; the {len(results)} runs that finished are in {shown or out} and "
+                                "its comparison.json; run the comparison again for the whole of it")
     return results
+
+
+class _Partial(ClusterError):
+    """A lost cluster, with the results of the runs that finished before (written, then raised again)."""
+
+    def __init__(self, results: dict, message: str, lost: str = ""):
+        super().__init__(message, lost)
+        self.results = results
 
 
 def _collect(r: dict, results: dict, log) -> None:
@@ -134,7 +156,7 @@ def _collect(r: dict, results: dict, log) -> None:
     print(f"hpf-pin: {r['name']}: {'interrupted' if r['metrics']['interrupted'] else 'done'}", file=log)
 
 
-def run_comparison(cmp, out: Path, engine=None, log=None) -> list[dict]:
+def run_comparison(cmp, out: Path, engine=None, log=None, shown: Optional[Path] = None) -> list[dict]:
     """Run every scenario of ``cmp`` on ``engine`` (a started :class:`~hpf_pin.engine.Engine`; default: an
     embedded cluster with a worker per core) and write the outputs.
 
@@ -143,19 +165,24 @@ def run_comparison(cmp, out: Path, engine=None, log=None) -> list[dict]:
     ``hpf-pin compare`` stages ``out`` and replaces it as a whole
     (:func:`hpf_pin.outputs.replaced_folder`). Returns the comparison.json entries. After
     Ctrl-C (each run's own process interrupted too, as a terminal does) the runs done or
-    interrupted so far are written, and their entries say ``interrupted``. Progress lines go to
+    interrupted so far are written, and their entries say ``interrupted``; a lost cluster the same, then
+    ClusterError (whose message names ``shown``, the folder the user knows, else ``out``). Progress lines go to
     ``log`` (default: sys.stderr).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log = sys.stderr if log is None else log  # stderr as it is now
-    if engine is None:
-        from .engine import Engine, default_workers
+    lost = None  # a lost cluster: what finished is written, then it is raised again
+    try:
+        if engine is None:
+            from .engine import Engine, default_workers
 
-        with Engine(workers=min(len(cmp.scenarios), default_workers())) as own:
-            results = _run_all(cmp.scenarios, out, own, log)
-    else:
-        results = _run_all(cmp.scenarios, out, engine, log)
+            with Engine(workers=min(len(cmp.scenarios), default_workers())) as own:
+                results = _run_all(cmp.scenarios, out, own, log, shown)
+        else:
+            results = _run_all(cmp.scenarios, out, engine, log, shown)
+    except _Partial as exc:
+        results, lost = exc.results, ClusterError(str(exc), exc.lost)
     cfgs = [cfg for cfg in cmp.scenarios if cfg.name in results]
     entries = []
     for cfg in cfgs:
@@ -176,6 +203,8 @@ def run_comparison(cmp, out: Path, engine=None, log=None) -> list[dict]:
         with replacing(out / "figure.png") as tmp:
             plot_runs(runs, results[cfgs[0].name]["K_minus"], tmp, cfgs[0].robot.task_axes, title=cmp.name,
                       joint_names=results[cfgs[0].name].get("joint_names"))
+    if lost is not None:
+        raise lost
     if len(cfgs) < len(cmp.scenarios):
         raise KeyboardInterrupt  # what was not run stays not run; what ran is written
     return entries

@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO, Callable, Iterator, Optional
 
-from .errors import ConfigError
+from .errors import ClusterError, ConfigError
 
 try:
     import fcntl
@@ -596,13 +596,14 @@ def _named(exc: OSError, stage: Stage, shown: str, existed: bool, kind: str) -> 
 @contextlib.contextmanager
 def replaced_folder(path: str | Path, kind: str = "run", overwrite: bool = False, field: str = "--out",
                     wait: float = LOCK_WAIT, extra: Optional[dict] = None,
-                    keep_interrupted: Optional[Callable[[Path], bool]] = None) -> Iterator[Stage]:
+                    keep_partial: Optional[Callable[[Path], bool]] = None) -> Iterator[Stage]:
     """Write folder ``path`` as a whole: the block writes into the yielded :class:`Stage`; when it ends, run.json
     (of ``kind``, plus ``extra``) is written and the staged folder replaces ``path``.
 
     An existing ``path`` must be hpf_pin's (:func:`check_folder`) unless ``overwrite``. If the block raises, the
-    staged folder is deleted and ``path`` is unchanged; but a KeyboardInterrupt for which
-    ``keep_interrupted(staging folder)`` is true commits what was written, then propagates.
+    staged folder is deleted and ``path`` is unchanged; but a KeyboardInterrupt or a lost cluster
+    (:class:`~hpf_pin.errors.ClusterError`) for which ``keep_partial(staging folder)`` is true commits what was
+    written, then propagates.
     """
     shown = str(path)
     dest = _target(path)
@@ -617,8 +618,8 @@ def replaced_folder(path: str | Path, kind: str = "run", overwrite: bool = False
         created = True
         try:
             yield stage
-        except KeyboardInterrupt:
-            if keep_interrupted is None or not keep_interrupted(stage.path):
+        except (KeyboardInterrupt, ClusterError):
+            if keep_partial is None or not keep_partial(stage.path):
                 raise
             _commit(stage, kind, write_id, extra)
             committed = True

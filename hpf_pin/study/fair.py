@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional, Sequence
 
+from ..errors import ClusterError
 from .tune import TuneOutcome, Tuning, _num, run_tuning, tuning_for
 from .worker import POSITION_SCALE, objective_text
 
@@ -32,9 +33,9 @@ def comparison_tunings(cmp, trials: int, seed: int = 0, command: str = "",
 
 def tune_comparison(cmp, tunings: Sequence[Tuning], out: Path, engine, progress: bool = True):
     """(the ComparisonConfig with every run's scenario replaced by its tuned one, the TuneOutcome of each run
-    or None where nothing was searched). Each run's tuning is written to out/<run>/ (an earlier tuning there
-    replaced, the folder locked while it is written). Ctrl-C: KeyboardInterrupt after the interrupted run's
-    files are written."""
+    or None where nothing was searched). Each run's tuning is written to out/<run>/ (the folder locked while it is
+    written). Ctrl-C: KeyboardInterrupt after the interrupted run's files are written; a lost cluster:
+    ClusterError."""
     from .folder import tune_folder
 
     tuned, outcomes = [], []
@@ -43,9 +44,14 @@ def tune_comparison(cmp, tunings: Sequence[Tuning], out: Path, engine, progress:
             tuned.append(cfg)
             outcomes.append(None)
             continue
-        with tune_folder(Path(out) / cfg.name, tuning, overwrite=True) as folder:
-            folder.begin()
-            res = run_tuning(tuning, Path(out) / cfg.name, engine, progress=progress)
+        try:
+            with tune_folder(Path(out) / cfg.name, tuning, overwrite=True) as folder:
+                folder.begin()
+                res = run_tuning(tuning, Path(out) / cfg.name, engine, progress=progress)
+        except ClusterError as exc:  # compare has no --resume: the tunings so far are kept, for the record
+            raise ClusterError(f"{exc.lost} while tuning run {cfg.name!r} ({len(outcomes)} of {len(tunings)} runs "
+                               "tuned); nothing of this comparison is written (--out keeps what it held); run it "
+                               "again", exc.lost) from None
         if res.interrupted:
             raise KeyboardInterrupt
         tuned.append(res.best_config().model_copy(update={"name": cfg.name}))

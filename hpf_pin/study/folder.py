@@ -40,8 +40,8 @@ MANIFEST = "study.json"
 LOCK = ".hpf-pin.lock"
 FORMAT_VERSION = 1  # of study.json
 #: Each kind's table first, then the other files (and folders) it writes into its folder.
-OWN_FILES = {"sweep": ("results.csv", "results.parquet", "summary.md", "figure.png", "runs"),
-             "tune": ("trials.csv", "tuned.yaml", "report.md", "figure.png")}
+OWN_FILES = {"sweep": ("results.csv", "results.parquet", "summary.md", "figure.png", "dask.log", "runs"),
+             "tune": ("trials.csv", "tuned.yaml", "report.md", "figure.png", "dask.log")}
 _FOLDERS = ("runs",)  # a sweep's --keep-logs run folders
 # what hpf_pin leaves while it writes: a file being replaced (runfolder.replacing), a writability probe
 _SCRATCH = re.compile(r"^\.(.+)\.[0-9a-f]{12}\.tmp.*$|^\.hpf-pin-probe-.*$")
