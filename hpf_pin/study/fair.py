@@ -44,6 +44,7 @@ def tune_comparison(cmp, tunings: Sequence[Tuning], out: Path, engine, progress:
             tuned.append(cfg)
             outcomes.append(None)
             continue
+        (Path(out) / cfg.name).mkdir(parents=True, exist_ok=True)
         try:
             with tune_folder(Path(out) / cfg.name, tuning, overwrite=True) as folder:
                 folder.begin()
