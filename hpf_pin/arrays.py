@@ -43,8 +43,9 @@ def spd_matrix(value, size: int, field: str) -> np.ndarray:
     K = as_matrix(value, (size, size), field)
     if not np.allclose(K, K.T, rtol=1e-10, atol=1e-12 * max(1.0, float(np.abs(K).max()))):
         raise ConfigError(f"{field}: a matrix gain must be symmetric, got {K.tolist()}")
-    lam = np.linalg.eigvalsh(0.5 * (K + K.T))
+    K = 0.5 * K + 0.5 * K.T  # halves first: K + K.T overflows for entries near the largest float
+    lam = np.linalg.eigvalsh(K)
     if not lam.min() > 0.0:
         raise ConfigError(f"{field}: must be positive definite (every component > 0 for a diagonal), "
                           f"got smallest eigenvalue {lam.min():.4g}")
-    return 0.5 * (K + K.T)
+    return K

@@ -57,6 +57,8 @@ def settling_time(t: np.ndarray, err: np.ndarray, band: float) -> Optional[float
 
 def chatter(t: np.ndarray, x: np.ndarray, window: tuple[float, float]) -> float:
     """RMS of x[k] - x[k-1] (rows: norm over components) for t[k] in [lo, hi]; NaN if empty."""
+    if len(t) < 2:  # no step-to-step difference (a run that diverged at once)
+        return float("nan")
     x = x.reshape(len(x), -1)
     d = np.linalg.norm(np.diff(x, axis=0), axis=1)
     tk = t[1:]

@@ -73,6 +73,15 @@ def _num(v) -> Optional[float]:
     return float(v) if isinstance(v, (int, float)) and math.isfinite(float(v)) else None
 
 
+PLOT_LIMIT = 1e300  # |x| beyond this, matplotlib cannot lay out the axes (its margins overflow): not plotted
+
+
+def _plotted(v) -> Optional[float]:
+    """A value as a figure shows it: a finite number within +-PLOT_LIMIT, else None (left out; the table has it)."""
+    x = _num(v)
+    return x if x is not None and abs(x) <= PLOT_LIMIT else None
+
+
 def _fmt(v, scale: float = 1.0) -> str:
     x = _num(v)
     return "-" if x is None else f"{x * scale:.4g}"
@@ -206,7 +215,7 @@ def _panel(ax, study, rows: list[dict], f: str, col: str, spec: tuple, colours, 
     plotted: list[float] = []
     for k, (name, _) in enumerate(study.runs):
         c, mk = colours[k % len(colours)], markers[k % len(markers)]
-        pts = [(_num(r.get(f)), _num(r.get(col))) for r in rows if r.get("run") == name and r.get("status") == "ok"]
+        pts = [(_plotted(r.get(f)), _plotted(r.get(col))) for r in rows if r.get("run") == name and r.get("status") == "ok"]
         pts = [(x, y * scale) for x, y in pts if x is not None and y is not None]
         plotted += [y for _, y in pts]
         if pts and f in study.grid:
@@ -220,7 +229,7 @@ def _panel(ax, study, rows: list[dict], f: str, col: str, spec: tuple, colours, 
         elif pts:
             ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=14, color=c, alpha=0.75, marker=mk, label=name,
                        zorder=3 + len(study.runs) - k)
-        failed = [_num(r.get(f)) for r in rows if r.get("run") == name and r.get("status") != "ok"]
+        failed = [_plotted(r.get(f)) for r in rows if r.get("run") == name and r.get("status") != "ok"]
         failed = [x for x in failed if x is not None]
         if failed:  # at the bottom of the axes, whatever its scale
             ax.plot(failed, [0.03] * len(failed), "x", color=c, ms=7, mew=1.5, transform=ax.get_xaxis_transform(),
@@ -230,7 +239,7 @@ def _panel(ax, study, rows: list[dict], f: str, col: str, spec: tuple, colours, 
     if plotted and min(plotted) > 0:
         ax.set_yscale("log")
         _readable_log(ax.yaxis)
-    if _log_x(study, f, [_num(r.get(f)) for r in rows]):
+    if _log_x(study, f, [_plotted(r.get(f)) for r in rows]):
         ax.set_xscale("log")
         _readable_log(ax.xaxis)
     ax.grid(True, alpha=0.3, which="both")
@@ -267,21 +276,22 @@ def tuning_figure(outcome, path: Path) -> Optional[Path]:
     axes = [list(grid.ravel()[:1 + len(params)])]
     for extra in grid.ravel()[1 + len(params):]:
         extra.set_visible(False)
-    ok = [r for r in rows if math.isfinite(r["J"])]
+    ok = [r for r in rows if _plotted(r["J"]) is not None]
     bad = [r for r in rows if not math.isfinite(r["J"])]
     ax = axes[0][0]
     ax.plot([r["number"] for r in ok], [r["J"] for r in ok], "o", ms=4, label="trial")
     best, line = math.inf, []
     for r in rows:
         best = min(best, r["J"])
-        line.append(best if math.isfinite(best) else np.nan)
+        line.append(best if _plotted(best) is not None else np.nan)
     ax.step([r["number"] for r in rows], line, where="post", color="k", lw=1.2, label="best so far")
     ax.set_xlabel("trial [-] (0: the config as given)")
     for k, p in enumerate(params, start=1):
         a = axes[0][k]
-        xs = [_num(r["values"].get(p.name)) for r in ok]
+        xs = [_plotted(r["values"].get(p.name)) for r in ok]
         a.plot(xs, [r["J"] for r in ok], "o", ms=4)
-        if outcome.best is not None and _num(outcome.best["values"].get(p.name)) is not None:
+        if outcome.best is not None and _plotted(outcome.best["values"].get(p.name)) is not None \
+                and _plotted(outcome.best["J"]) is not None:
             a.plot([outcome.best["values"][p.name]], [outcome.best["J"]], "*", ms=12, color="C3", label="best")
             a.legend(fontsize=7, loc="best")
         a.set_xlabel(f"{p.field} x factor [-]" if p.base is not None else field_label(p.field))
@@ -290,7 +300,7 @@ def tuning_figure(outcome, path: Path) -> Optional[Path]:
             _readable_log(a.xaxis)
     for a in axes[0]:
         if bad:
-            a.plot([r["number"] for r in bad] if a is ax else [_num(r["values"].get(params[list(axes[0]).index(a) - 1]
+            a.plot([r["number"] for r in bad] if a is ax else [_plotted(r["values"].get(params[list(axes[0]).index(a) - 1]
                    .name)) for r in bad], [0.03] * len(bad), "x", color="C3", ms=7, mew=1.5,
                    transform=a.get_xaxis_transform(), clip_on=False, label="failed or diverged" if a is ax else None)
         a.set_ylabel("J [-], log scale" if ok and min(r["J"] for r in ok) > 0 else "J [-]")
