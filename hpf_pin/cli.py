@@ -286,12 +286,14 @@ def _cmd_init(args) -> int:
 
 def _positive(text: str) -> float:
     """A finite number > 0 (an argparse type)."""
+    from .configio import abbreviated
+
     try:
         x = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: not a number; expected a number > 0") from None
+        raise argparse.ArgumentTypeError(f"{abbreviated(text)!r}: not a number; expected a number > 0") from None
     if not (x > 0 and x < float("inf")):
-        raise argparse.ArgumentTypeError(f"{text}: expected a finite number > 0")
+        raise argparse.ArgumentTypeError(f"{abbreviated(text)}: expected a finite number > 0")
     return x
 
 
@@ -304,10 +306,15 @@ def _whole(lo: int, hi: int, what: str = "a whole number", shown: str = ""):
     top = shown or str(hi)
 
     def parse(text: str) -> int:
+        from .configio import abbreviated
+
         try:
-            n = int(text)
+            n = int(text) if len(text) <= 100 else None  # int() of a longer one is slow, or refused
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; expected {lo} to {top}") from None
+            raise argparse.ArgumentTypeError(f"{abbreviated(text)!r}: not a whole number; expected {lo} to {top}") \
+                from None
+        if n is None:
+            raise argparse.ArgumentTypeError(f"{abbreviated(text)!r}: expected {what} from {lo} to {top}")
         if not lo <= n <= hi:
             raise argparse.ArgumentTypeError(f"{n}: expected {what} from {lo} to {top}")
         return n

@@ -10,6 +10,7 @@ over :data:`MAX_BYTES`. :func:`format_errors` renders a pydantic ValidationError
 
 from __future__ import annotations
 
+import math
 import re
 import types
 from pathlib import Path
@@ -20,12 +21,53 @@ from pydantic import BaseModel, ValidationError
 
 from .errors import ConfigError
 
-__all__ = ["load_yaml_text", "read_yaml_file", "format_errors", "show", "MAX_BYTES", "MAX_VALUES", "MAX_DEPTH"]
+__all__ = ["load_yaml_text", "yaml_document", "read_yaml_file", "format_errors", "show", "abbreviated",
+           "long_integer", "MAX_BYTES", "MAX_VALUES", "MAX_DEPTH", "MAX_DIGITS"]
 
 MAX_BYTES = 10 * 2**20  # a config file's size
 MAX_VALUES = 1_000_000  # values of a document once its aliases are expanded
 MAX_DEPTH = 100  # nesting levels
+MAX_DIGITS = 1000  # digits of one integer (a float holds 309; Python reads longer ones slowly, or not at all)
 _MERGE = "tag:yaml.org,2002:merge"
+_INT = "tag:yaml.org,2002:int"
+
+
+# ------------------------------------------------------------------ numbers
+def abbreviated(text: str, keep: int = 20) -> str:
+    """Long text as its start and its length: ``12345678901234567890... (5000 digits)`` for a number."""
+    text = str(text).strip()
+    if len(text) <= keep + 10:
+        return text
+    digits = sum(c.isdigit() for c in text)
+    return f"{text[:keep]}... ({f'{digits} digits' if digits > 0.9 * len(text) else f'{len(text)} characters'})"
+
+
+def _int_text(v: int) -> str:
+    """An integer as text, whatever its size (Python refuses str() of one past 4300 digits)."""
+    if v.bit_length() <= 3 * MAX_DIGITS:  # about 900 digits: str() reads it at once
+        return abbreviated(repr(v))
+    return f"{'-' if v < 0 else ''}an integer of about {int(v.bit_length() * math.log10(2)) + 1} digits"
+
+
+def long_integer(node: yaml.Node) -> Optional[tuple[yaml.Node, str]]:
+    """The first integer scalar of a composed document too long to read, and why (None if there is none)."""
+    todo = [node]
+    seen: set[int] = set()
+    while todo:
+        n = todo.pop()
+        if id(n) in seen:
+            continue
+        seen.add(id(n))
+        if isinstance(n, yaml.ScalarNode):
+            digits = sum(c.isalnum() for c in n.value)
+            if n.tag == _INT and digits > MAX_DIGITS:
+                return n, (f"{abbreviated(n.value)}: too many digits for a number (an integer of at most "
+                           f"{MAX_DIGITS} digits; a float is at most 1.8e308)")
+        elif isinstance(n, yaml.SequenceNode):
+            todo.extend(reversed(n.value))
+        elif isinstance(n, yaml.MappingNode):
+            todo.extend(x for kv in reversed(n.value) for x in reversed(kv))
+    return None
 
 
 # ------------------------------------------------------------------ YAML
@@ -45,7 +87,11 @@ def _check_nodes(root: yaml.Node, source: str) -> None:
             raise ConfigError(f"{where}: nested more than {MAX_DEPTH} levels deep")
         sizes[key] = None
         total = 1
-        if isinstance(node, yaml.SequenceNode):
+        if isinstance(node, yaml.ScalarNode):
+            long = long_integer(node)
+            if long is not None:
+                raise ConfigError(f"{where}: {long[1]}")
+        elif isinstance(node, yaml.SequenceNode):
             for i, child in enumerate(node.value):
                 total += count(child, depth + 1, f"{path}.{i}" if path else str(i))
         elif isinstance(node, yaml.MappingNode):
@@ -69,8 +115,9 @@ def _check_nodes(root: yaml.Node, source: str) -> None:
     count(root, 0, "")
 
 
-def load_yaml_text(text: str, source: str) -> object:
-    """The document of YAML ``text`` (ConfigError naming ``source`` when it is not a sane one)."""
+def yaml_document(text: str, source: str) -> object:
+    """The document of YAML ``text``: yaml.YAMLError if it is not YAML, ConfigError naming ``source`` and the
+    key when it is not a sane one (see the module docstring; an integer of more than MAX_DIGITS digits too)."""
     loader = None
     try:
         loader = yaml.SafeLoader(text)  # its reader refuses control characters already
@@ -82,14 +129,20 @@ def load_yaml_text(text: str, source: str) -> object:
             return None
         _check_nodes(node, source)
         return loader.construct_document(node)
-    except yaml.YAMLError as exc:
-        first = str(exc).replace("\n", " ").strip()
-        raise ConfigError(f"{source}: not valid YAML: {first[:300]}") from None
     except (RecursionError, MemoryError):
         raise ConfigError(f"{source}: too deeply nested or too large to read") from None
     finally:
         if loader is not None:
             loader.dispose()
+
+
+def load_yaml_text(text: str, source: str) -> object:
+    """The document of YAML ``text`` (ConfigError naming ``source`` when it is not a sane one)."""
+    try:
+        return yaml_document(text, source)
+    except yaml.YAMLError as exc:
+        first = str(exc).replace("\n", " ").strip()
+        raise ConfigError(f"{source}: not valid YAML: {first[:300]}") from None
 
 
 def read_yaml_file(path: Path) -> object:
@@ -121,10 +174,26 @@ def show(value: Any, limit: int = 60) -> str:
         return "true" if value else "false"
     if value is None:
         return "null"
+    if isinstance(value, int):
+        return _int_text(value)
     if isinstance(value, dict):
-        return "a mapping" if len(repr(value)) > limit else repr(value)
-    text = repr(value).replace("\n", " ")
+        return "a mapping" if len(_repr(value)) > limit else _repr(value)
+    text = _repr(value).replace("\n", " ")
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _repr(value: Any) -> str:
+    """repr(), with integers of any size inside (whose repr would raise) written as :func:`show` does."""
+    try:
+        return repr(value)
+    except ValueError:
+        if isinstance(value, int):
+            return _int_text(value)
+        if isinstance(value, (list, tuple)):
+            return "[" + ", ".join(_repr(x) for x in value) + "]"
+        if isinstance(value, dict):
+            return "{" + ", ".join(f"{_repr(k)}: {_repr(v)}" for k, v in value.items()) + "}"
+        return f"a {type(value).__name__}"
 
 
 def _unwrap(tp):

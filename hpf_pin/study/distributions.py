@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ..configio import abbreviated, yaml_document
 from ..errors import ConfigError
 from ..schema import safe_eval
 
@@ -60,7 +61,7 @@ def _number(text: str, where: str) -> float:
     try:
         x = safe_eval(text.strip())
     except (ValueError, ArithmeticError) as exc:
-        raise ConfigError(f"{where}: {text.strip()!r}: {exc}") from None
+        raise ConfigError(f"{where}: {abbreviated(text)!r}: {exc}") from None
     return float(x)
 
 
@@ -73,7 +74,7 @@ def parse_distribution(text: Any, where: str) -> Distribution:
     kind, inner = m.group(1), m.group(2)
     if kind == "choice":
         try:
-            values = yaml.safe_load("[" + inner + "]")
+            values = yaml_document("[" + inner + "]", where)
         except yaml.YAMLError:
             values = None
         if not isinstance(values, list) or not values or any(v is None for v in values):

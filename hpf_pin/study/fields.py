@@ -16,12 +16,14 @@ from typing import Any
 
 import yaml
 
+from ..configio import abbreviated, yaml_document
 from ..errors import ConfigError
 
 __all__ = ["split_path", "get_path", "set_path", "with_values", "parse_assignment", "parse_values"]
 
 _PART = re.compile(r"^[A-Za-z0-9_+-][A-Za-z0-9_.+-]*$")
 MAX_VALUES = 10_000  # values of one --set field
+MAX_PART = 200  # characters of one key or index of a path
 
 
 def split_path(path: str, option: str = "--set") -> list[str]:
@@ -32,6 +34,10 @@ def split_path(path: str, option: str = "--set") -> list[str]:
     if any(not p or not _PART.match(p) for p in parts):
         raise ConfigError(f"{option}: {path!r}: expected a dotted config path such as controller.K_fp or "
                           "plant.viscous.1 (keys and list indices separated by single dots)")
+    long = next((p for p in parts if len(p) > MAX_PART), None)
+    if long is not None:
+        raise ConfigError(f"{option}: {path[:40]}...: the key or index {abbreviated(long)} is longer than "
+                          f"{MAX_PART} characters; no config has such a key, nor a list that long")
     if parts[0] in ("runs", "sweep", "extends", "base_dir"):
         raise ConfigError(f"{option}: {path!r}: {parts[0]} cannot be swept; a field of the scenario applies to "
                           "every run of it")
@@ -124,7 +130,7 @@ def with_values(data: dict, values: dict[str, Any], option: str = "--set") -> di
 def parse_values(text: str, option: str, field: str) -> list:
     """``V1,V2,...`` as YAML values (lists in brackets may hold commas)."""
     try:
-        values = yaml.safe_load("[" + text + "]")
+        values = yaml_document("[" + text + "]", f"{option}: {field}")  # items named by their index: 0, 1, ...
     except yaml.YAMLError as exc:
         why = str(getattr(exc, "problem", None) or exc).split("\n")[0]
         raise ConfigError(f"{option}: {field}={text}: the values do not read as YAML ({why}); expected "

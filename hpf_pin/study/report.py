@@ -215,7 +215,8 @@ def _panel(ax, study, rows: list[dict], f: str, col: str, spec: tuple, colours, 
     plotted: list[float] = []
     for k, (name, _) in enumerate(study.runs):
         c, mk = colours[k % len(colours)], markers[k % len(markers)]
-        pts = [(_plotted(r.get(f)), _plotted(r.get(col))) for r in rows if r.get("run") == name and r.get("status") == "ok"]
+        pts = [(_plotted(r.get(f)), _plotted(r.get(col))) for r in rows
+               if r.get("run") == name and r.get("status") == "ok"]
         pts = [(x, y * scale) for x, y in pts if x is not None and y is not None]
         plotted += [y for _, y in pts]
         if pts and f in study.grid:
@@ -300,8 +301,9 @@ def tuning_figure(outcome, path: Path) -> Optional[Path]:
             _readable_log(a.xaxis)
     for a in axes[0]:
         if bad:
-            a.plot([r["number"] for r in bad] if a is ax else [_plotted(r["values"].get(params[list(axes[0]).index(a) - 1]
-                   .name)) for r in bad], [0.03] * len(bad), "x", color="C3", ms=7, mew=1.5,
+            name = None if a is ax else params[list(axes[0]).index(a) - 1].name
+            a.plot([r["number"] for r in bad] if a is ax else [_plotted(r["values"].get(name)) for r in bad],
+                   [0.03] * len(bad), "x", color="C3", ms=7, mew=1.5,
                    transform=a.get_xaxis_transform(), clip_on=False, label="failed or diverged" if a is ax else None)
         a.set_ylabel("J [-], log scale" if ok and min(r["J"] for r in ok) > 0 else "J [-]")
         if ok and min(r["J"] for r in ok) > 0:
