@@ -22,7 +22,7 @@ from pydantic import BeforeValidator, Field, ValidationError, model_validator
 from . import trajectories as T
 from .configio import format_errors, read_yaml_file
 from .errors import ConfigError
-from .guards import MAX_STEPS, MAX_SUBSTEPS
+from .guards import MAX_STEPS, MAX_SUBSTEPS, readable_file
 from .methods import ControllerConfig, ObserverConfig
 from .schema import Count, Flag, Gain, Matrix, Num, Strict, Vec, Vec3
 
@@ -46,6 +46,7 @@ __all__ = [
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 _RUN_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")  # a folder name that stays inside its parent
+MAX_EXTENDS = 50  # files in one extends: chain
 
 
 # ------------------------------------------------------------ the nominal model
@@ -302,9 +303,11 @@ class ScenarioConfig(Strict):
 
             return find_robot(self.robot.name)
         p = Path(self.robot.urdf)
+        p = p if p.is_absolute() else Path(self.base_dir) / p
         try:
-            return (p if p.is_absolute() else Path(self.base_dir) / p).resolve()
-        except (OSError, ValueError) as exc:  # a NUL byte, a loop of links
+            return p.resolve()
+        except (OSError, ValueError, RuntimeError) as exc:  # a NUL byte, a loop of links
+            readable_file(p, "robot.urdf: file", "URDF")  # says which, if it can
             raise ConfigError(f"robot.urdf: {self.robot.urdf!r}: not a usable path ({exc})") from None
 
 
@@ -326,9 +329,9 @@ def parse_config(data: dict, base_dir: str | Path = ".", source: str = "config")
     return cfg.model_copy(update={"base_dir": str(base_dir)})
 
 
-def _load_yaml(path: Path) -> object:
+def _load_yaml(path: Path, field: str = "config file") -> object:
     """The YAML document of one file, as read (ConfigError when it cannot be)."""
-    return read_yaml_file(path)
+    return read_yaml_file(path, field)
 
 
 def _deep_merge(base: dict, own: dict) -> dict:
@@ -364,17 +367,20 @@ def _extended(path: Path, data: object, chain: tuple[Path, ...]) -> object:
     ref = data["extends"]
     if not isinstance(ref, str) or not ref.strip():
         raise ConfigError(f"{path}: extends: must be the path of a YAML file (relative to this one), got {ref!r}")
+    field = f"{path}: extends: {ref!r}: file"
+    found = readable_file(path.parent / ref, field, "config file")  # ConfigError saying what it is instead
     try:
-        base_path = (path.parent / ref).resolve()
-        found = base_path.is_file()
-    except (OSError, ValueError) as exc:
+        base_path = found.resolve()
+    except (OSError, RuntimeError) as exc:  # a loop of links met while resolving
         raise ConfigError(f"{path}: extends: {ref!r}: not a usable path ({exc})") from None
     if base_path in chain:
         loop = " -> ".join(str(p) for p in chain[chain.index(base_path):] + (base_path,))
         raise ConfigError(f"{path}: extends: {ref!r} makes a cycle: {loop}")
-    if not found:
-        raise ConfigError(f"{path}: extends: {ref!r}: file {str(base_path)!r} does not exist")
-    base = _load_yaml(base_path)
+    if len(chain) >= MAX_EXTENDS:
+        raise ConfigError(f"{chain[0]}: extends: a chain of more than {MAX_EXTENDS} files ({chain[0].name} -> "
+                          f"{chain[1].name} -> ... -> {path.name} -> {ref}); at most {MAX_EXTENDS} files may extend "
+                          "one another")
+    base = _load_yaml(base_path, field)
     if not isinstance(base, dict):
         raise ConfigError(f"{path}: extends: {ref!r}: the top level of {base_path} must be a mapping, "
                           f"got {type(base).__name__}")

@@ -145,25 +145,15 @@ def load_yaml_text(text: str, source: str) -> object:
         raise ConfigError(f"{source}: not valid YAML: {first[:300]}") from None
 
 
-def read_yaml_file(path: Path) -> object:
-    """The YAML document of one file (ConfigError when it cannot be read as one)."""
+def read_yaml_file(path: Path, field: str = "config file") -> object:
+    """The YAML document of one file (ConfigError when it cannot be read as one; ``field``: the words before the
+    path in the message, such as ``config file``)."""
+    from .guards import read_text
+
     try:
-        found = path.is_file()
-        size = path.stat().st_size if found else 0
-    except (OSError, ValueError) as exc:  # a name too long, a NUL in it
-        raise ConfigError(f"config file {str(path)!r}: not a usable path ({getattr(exc, 'strerror', None) or exc})") \
-            from None
-    if not found:
-        what = "is a folder, not a config file" if path.is_dir() else "does not exist"
-        raise ConfigError(f"config file {str(path)!r} {what}")
-    if size > MAX_BYTES:
-        raise ConfigError(f"{path}: {size / 2**20:.1f} MB: a config file may be at most {MAX_BYTES // 2**20} MB")
-    try:
-        text = path.read_text(encoding="utf-8")
+        text = read_text(path, field, "config file", MAX_BYTES)
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not a text (UTF-8) file") from None
-    except OSError as exc:
-        raise ConfigError(f"config file {str(path)!r}: cannot be read ({exc.strerror or exc})") from None
     return load_yaml_text(text, str(path))
 
 

@@ -5,15 +5,18 @@ period; :func:`log_bytes` is its size. :func:`check_run_size` refuses a run whos
 periods exceed :data:`MAX_STEPS`, or whose logs (with a working copy for the metrics and
 the files) would take more than :data:`MEMORY_SHARE` of the memory available now, with
 the estimate in the message. :func:`writable_dir` and :func:`writable_file` make sure an
-output can be written before the run computes it. :func:`captured_stderr` catches what
-C++ code (urdfdom, inside Pinocchio) prints to the process's stderr, so that only our
-own words reach the terminal.
+output can be written before the run computes it; :func:`readable_file` and :func:`read_file`
+that an input is a regular file (not a folder, FIFO, device or symlink loop) that can be
+read. :func:`captured_stderr` catches what C++ code (urdfdom, inside Pinocchio) prints to
+the process's stderr, so that only our own words reach the terminal.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import stat
 import sys
 import tempfile
 import threading
@@ -23,12 +26,14 @@ from typing import Iterator, Optional, Sequence
 from .errors import ConfigError
 
 __all__ = ["MAX_STEPS", "MAX_SUBSTEPS", "MAX_RBF_NODES", "MAX_RBF_SIZE", "MEMORY_SHARE", "log_bytes",
-           "available_memory", "check_run_size", "check_window", "writable_dir", "writable_file", "captured_stderr"]
+           "available_memory", "check_run_size", "check_window", "writable_dir", "writable_file", "readable_file",
+           "read_file", "read_text", "MAX_URDF_BYTES", "captured_stderr"]
 
 MAX_STEPS = 100_000_000  # control periods of one run
 MAX_SUBSTEPS = 1000  # integration steps per control period
 MAX_RBF_NODES = 10_000  # nodes of one RBF network
 MAX_RBF_SIZE = 200_000  # nodes x inputs of one RBF network (its work per period)
+MAX_URDF_BYTES = 100 * 2**20  # a URDF file's size
 MEMORY_SHARE = 0.5  # of the memory available when the run starts
 _WORKING_COPY = 2.0  # the log, plus what the metrics and the files take while written
 
@@ -134,6 +139,94 @@ def writable_file(path: str | Path, field: str) -> Path:
         raise ConfigError(f"{field}: {str(path)!r}: is a folder; give the path of a file")
     writable_dir(path.parent, field)
     return path
+
+
+# ------------------------------------------------------------------ input files
+def _kind(mode: int, what: str) -> Optional[str]:
+    """What a file of ``mode`` is, when it is not a regular file (None for one)."""
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return f"is a folder, not a {what}"
+    if stat.S_ISFIFO(mode):
+        return f"is a FIFO (a named pipe), not a {what}"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return f"is a device, not a {what}"
+    if stat.S_ISSOCK(mode):
+        return f"is a socket, not a {what}"
+    return f"is not a regular file, so not a {what}"
+
+
+def _unreachable(path: Path, exc: OSError) -> str:
+    """Why ``os.stat`` of ``path`` failed, in words."""
+    if exc.errno == errno.ELOOP:
+        return "is a symlink loop (its links lead back to themselves)"
+    if exc.errno == errno.ENOENT:
+        with contextlib.suppress(OSError, ValueError):
+            if os.path.islink(path):
+                return f"is a symlink to {os.readlink(path)!r}, which does not exist"
+        return "does not exist"
+    if exc.errno == errno.ENOTDIR:
+        return "does not exist (a part of its path is a file, not a folder)"
+    return f"is not a usable path ({_reason(exc)})"
+
+
+def readable_file(path: str | Path, field: str, what: str = "file", max_bytes: Optional[int] = None,
+                  error: type = ConfigError) -> Path:
+    """``path`` as a regular file that can be read, of at most ``max_bytes``.
+
+    Otherwise ``error`` (ConfigError) saying which: it does not exist, is a folder, a FIFO, a
+    device, a socket, a symlink loop or a broken symlink, cannot be read, or is too large. The
+    message is ``<field> '<path>' <why>`` (``field``: the words before the path, such as
+    ``config file`` or ``robot.urdf: file``). Nothing is read; a FIFO is never opened.
+    """
+    path = Path(path)
+    name = f"{field} {str(path)!r}"
+    try:
+        st = os.stat(path)
+    except ValueError as exc:  # a NUL byte in the path
+        raise error(f"{name} is not a usable path ({exc})") from None
+    except OSError as exc:
+        raise error(f"{name} {_unreachable(path, exc)}") from None
+    kind = _kind(st.st_mode, what)
+    if kind is not None:
+        raise error(f"{name} {kind}")
+    if max_bytes is not None and st.st_size > max_bytes:
+        raise error(f"{name} is {_size(st.st_size)}: a {what} may be at most {_size(max_bytes)}")
+    if not os.access(path, os.R_OK):
+        raise error(f"{name} cannot be read (no read permission)")
+    return path
+
+
+def read_file(path: str | Path, field: str, what: str = "file", max_bytes: Optional[int] = None,
+              error: type = ConfigError) -> bytes:
+    """The bytes of ``path``, checked as :func:`readable_file` does, and again on the file it opened (without
+    blocking: a FIFO put in its place meanwhile is refused, not waited on); at most ``max_bytes`` are read."""
+    path = readable_file(path, field, what, max_bytes, error)
+    name = f"{field} {str(path)!r}"
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+    except OSError as exc:
+        raise error(f"{name} cannot be read ({_reason(exc)})") from None
+    with os.fdopen(fd, "rb") as f:
+        kind = _kind(os.fstat(fd).st_mode, what)
+        if kind is not None:
+            raise error(f"{name} {kind}")
+        try:
+            data = f.read() if max_bytes is None else f.read(max_bytes + 1)
+        except OSError as exc:
+            raise error(f"{name} cannot be read ({_reason(exc)})") from None
+    if max_bytes is not None and len(data) > max_bytes:
+        raise error(f"{name} is more than {_size(max_bytes)}: a {what} may be at most {_size(max_bytes)}")
+    return data
+
+
+def read_text(path: str | Path, field: str, what: str = "file", max_bytes: Optional[int] = None,
+              error: type = ConfigError) -> str:
+    """The UTF-8 text of ``path`` as :func:`read_file` reads it, with universal newlines (as ``open()`` reads
+    text); UnicodeDecodeError for bytes that are not UTF-8 (the caller says so in its words)."""
+    text = read_file(path, field, what, max_bytes, error).decode("utf-8")
+    return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
 
 
 # ------------------------------------------------------------------ C++ output

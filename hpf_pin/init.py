@@ -34,6 +34,7 @@ import pinocchio as pin
 import yaml
 
 from .errors import ConfigError
+from .guards import MAX_URDF_BYTES, read_text, readable_file
 from .robot import reduced
 
 __all__ = ["InitResult", "scenario_for", "write_config", "q_from_angles", "angles_from_q", "search_box"]
@@ -736,9 +737,7 @@ def _resolve(robot: str) -> tuple[Path, dict, str, str, str]:
 
     path = Path(robot)
     if robot.endswith(".urdf") or os.sep in robot or "/" in robot or path.is_file():
-        if not path.is_file():
-            raise ConfigError(f"robot: URDF file {robot!r} does not exist")
-        path = path.resolve()
+        path = readable_file(path, "robot: URDF file", "URDF", MAX_URDF_BYTES).resolve()
         return path, {"urdf": str(path)}, "robot.urdf", path.stem, str(path)
     path = find_robot(robot)
     try:
@@ -753,8 +752,8 @@ def _load(path: Path, field_name: str) -> tuple[pin.Model, str]:
     from .robot import parse_urdf
 
     try:
-        xml = path.read_text(encoding="utf-8")
-    except (OSError, ValueError) as exc:  # unreadable, not UTF-8
+        xml = read_text(path, f"{field_name}: file", "URDF", MAX_URDF_BYTES)
+    except UnicodeDecodeError as exc:
         raise ConfigError(f"{field_name}: {str(path)!r}: cannot be read as text ({exc})") from None
     try:
         model = parse_urdf(xml, f"{field_name}: the URDF {str(path)!r}")

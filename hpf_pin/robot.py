@@ -104,11 +104,15 @@ class RobotModel:
     def from_urdf(cls, path: str | Path, ee_frame: str, gravity: Sequence[float] = (0.0, 0.0, -9.81),
                   task_axes: Sequence[str] = TASK_AXES, **kw) -> "RobotModel":
         """Load a URDF file; ``gravity`` is the world gravity vector [m/s^2]."""
+        from .guards import MAX_URDF_BYTES, read_text
+
         path = Path(path)
-        if not path.is_file():
-            raise ModelError(f"URDF file {str(path)!r} does not exist")
+        try:
+            xml = read_text(path, "URDF file", "URDF", MAX_URDF_BYTES, error=ModelError)
+        except UnicodeDecodeError as exc:
+            raise ModelError(f"URDF file {str(path)!r} cannot be read as text ({exc})") from None
         kw.setdefault("name", path.stem)
-        return cls.from_urdf_string(path.read_text(), ee_frame, gravity, task_axes, **kw)
+        return cls.from_urdf_string(xml, ee_frame, gravity, task_axes, **kw)
 
     @classmethod
     def from_urdf_string(

@@ -161,8 +161,10 @@ class SavedRun:
 
 
 def _read_json(path: Path):
+    from .guards import read_text
+
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        return json.loads(read_text(path, "file", "JSON file"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ConfigError(f"{path}: not valid JSON: {exc}") from None
 
@@ -170,7 +172,7 @@ def _read_json(path: Path):
 def _read_info(run_dir: Path) -> tuple[int, dict]:
     """(format_version, versions) from run.json; (0, {}) for a folder without one."""
     path = run_dir / "run.json"
-    if not path.is_file():
+    if not os.path.lexists(path):
         return 0, {}
     info = _read_json(path)
     version = info.get("format_version") if isinstance(info, dict) else None
@@ -209,12 +211,14 @@ def read_run(run_dir: str | Path, require: Sequence[str] = ("t",)) -> SavedRun:
     ``require`` names arrays the log must hold. ConfigError names what is missing or too new.
     """
     from .config import load_config
+    from .guards import readable_file
 
     run_dir = Path(run_dir)
     cfg_path, log_path = run_dir / "config.yaml", run_dir / "log.npz"
-    for p in (cfg_path, log_path):
-        if not p.is_file():
+    for p, what in ((cfg_path, "config file"), (log_path, "log")):
+        if not os.path.lexists(p):
             raise ConfigError(f"{run_dir} is not a saved run: {p.name} is missing")
+        readable_file(p, "file", what)  # not a folder, FIFO, device or symlink loop
     version, found = _read_info(run_dir)
     cfg = load_config(cfg_path)
     arrays = _read_log(log_path)
@@ -226,5 +230,5 @@ def read_run(run_dir: str | Path, require: Sequence[str] = ("t",)) -> SavedRun:
     if len(rows) > 1 or any(a.ndim == 0 for a in arrays.values()):
         raise ConfigError(f"{log_path}: the arrays have different numbers of rows {sorted(rows)}; the log is corrupt")
     metrics_path = run_dir / "metrics.json"
-    metrics = _read_json(metrics_path) if metrics_path.is_file() else None
+    metrics = _read_json(metrics_path) if os.path.lexists(metrics_path) else None
     return SavedRun(run_dir, cfg, arrays, K_minus, metrics, version, found)

@@ -20,6 +20,7 @@ from .config import ScenarioConfig
 from .controllers import ControllerContext
 from .environment import ContactEnvironment
 from .errors import ConfigError
+from .guards import MAX_URDF_BYTES, read_text
 from .methods import build_controller, build_observer
 from .observers import ObserverContext
 from .perturbation import perturb_urdf
@@ -72,12 +73,9 @@ def build_models(cfg: ScenarioConfig) -> Models:
 def _read_urdf(path) -> str:
     """The URDF's text (ConfigError naming robot.urdf when it cannot be read)."""
     try:
-        if not path.is_file():
-            raise ConfigError(f"robot.urdf: file {str(path)!r} does not exist")
-        return path.read_text(encoding="utf-8")
-    except (OSError, ValueError) as exc:  # unreadable, not UTF-8, a name too long
-        why = getattr(exc, "strerror", None) or exc
-        raise ConfigError(f"robot.urdf: {str(path)!r}: cannot be read as text ({why})") from None
+        return read_text(path, "robot.urdf: file", "URDF", MAX_URDF_BYTES)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"robot.urdf: {str(path)!r}: cannot be read as text ({exc})") from None
 
 
 def check_mass_matrix(robot: RobotModel, q0, field: str) -> None:

@@ -169,7 +169,7 @@ CASES = [
     ("extends-missing", run_text("extends: nowhere.yaml\n"), ["extends: 'nowhere.yaml': file"]),
     ("extends-nul", run_text("extends: \"a\\0b.yaml\"\n"), ["extends:", "not a usable path"]),
     ("extends-not-mapping", run_text("extends: [a]\n"), ["extends: must be the path of a YAML file"]),
-    ("extends-a-folder", run_text("extends: .\n"), ["extends: '.': file"]),
+    ("extends-a-folder", run_text("extends: .\n"), ["extends: '.': file", "is a folder, not a config file"]),
     # the config's structure, in our words with the config path of the field
     ("unknown-key", run({"controller.K_dd": 1}), ["controller.K_dd: unknown key; allowed keys: type, K_pp"]),
     ("unknown-top-key", run({"simulaton": {}}), ["simulaton: unknown key; allowed keys: name, description"]),
@@ -278,7 +278,7 @@ CASES = [
     ("config-missing", command("run", "{tmp}/nope.yaml"), ["does not exist"]),
     ("config-is-a-folder", command("run", "{tmp}"), ["is a folder, not a config file"]),
     ("urdf-missing", run({"robot.urdf": "nowhere.urdf"}), ["robot.urdf: file", "nowhere.urdf"]),
-    ("urdf-is-a-folder", run({"robot.urdf": "."}), ["robot.urdf: file", "does not exist"]),
+    ("urdf-is-a-folder", run({"robot.urdf": "."}), ["robot.urdf: file", "is a folder, not a URDF"]),
     ("robot-name-unknown", run({"robot.urdf": None, "robot.name": "no_such_arm"}), ["robot.name: 'no_such_arm'"]),
     ("urdf-nul", run({"robot.urdf": "a\x00b.urdf"}), ["robot.urdf:", "not a usable path"]),
     ("urdf-not-text", run_urdf("", b"\xff\xfe<robot/>"), ["robot.urdf:", "cannot be read as text"]),
@@ -323,7 +323,7 @@ CASES = [
      ["format_version 99 is newer"]),
     ("view-bad-metrics", view(lambda d: (d / "metrics.json").write_text("{")), ["metrics.json: not valid JSON"]),
     ("view-log-is-a-folder", view(lambda d: (d / "log.npz").unlink() or (d / "log.npz").mkdir()),
-     ["log.npz is missing"]),
+     ["log.npz' is a folder, not a log"]),
     ("view-fps-0", command("view", "{saved}", "--fps", "0"), ["--fps: 0: expected a finite number > 0"]),
     # arguments
     ("workers-0", command("compare", "{cfg}", "--workers", "0"), ["--workers: 0: expected a number of processes from "

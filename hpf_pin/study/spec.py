@@ -180,7 +180,9 @@ def _hash(data: Any) -> str:
 @functools.lru_cache(maxsize=64)
 def _file_digest(path: str, mtime_ns: int, size: int) -> str:
     """SHA-256 of a file, read once per version of it (every task of a study shares its URDF)."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    from ..guards import MAX_URDF_BYTES, read_file
+
+    return hashlib.sha256(read_file(path, "robot.urdf: file", "URDF", MAX_URDF_BYTES)).hexdigest()
 
 
 def run_id(cfg) -> str:

@@ -84,12 +84,10 @@ def load_robot_geometry(urdf_path: str | Path, ee_frame: str, joints: Optional[S
     :func:`package_dirs`. ``joints`` and ``locked`` select the actuated joints as the
     config's ``robot`` section does. Without visual geometry (or with meshes that cannot
     be found) the arm is drawn as a skeleton (:func:`skeleton_geometry`)."""
-    from ..guards import captured_stderr
+    from ..guards import captured_stderr, readable_file
     from ..robot import lock_plan
 
-    urdf_path = Path(urdf_path)
-    if not urdf_path.is_file():
-        raise ViewerError(f"URDF file {str(urdf_path)!r} does not exist")
+    urdf_path = readable_file(urdf_path, "URDF file", "URDF", error=ViewerError)
     try:
         with captured_stderr(fds=(1, 2)):  # urdfdom's own lines stay off the terminal
             model = pin.buildModelFromUrdf(str(urdf_path))
