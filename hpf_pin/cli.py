@@ -248,8 +248,10 @@ def _cmd_view(args) -> int:
 
 
 def _cmd_serve(args) -> int:
+    from .viz.meshcat_server import check_host
     from .viz.meshcat_server import main as serve
 
+    check_host(args.host)  # before anything is printed: a host that is no address is one error line
     print("hpf-pin: meshcat server; pass its zmq_url to `hpf-pin run --viz --zmq-url` (Ctrl-C to stop)",
           file=sys.stderr, flush=True)
     return serve(["--host", args.host])
