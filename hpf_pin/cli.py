@@ -204,14 +204,15 @@ def _cmd_inspect(args) -> int:
 
 def _stability_warning(sim) -> None:
     """One line on stderr if the linearised loop is unstable (see hpf_pin.stability)."""
-    from .stability import check_stability
+    from .stability import check_stability, radius_text
 
     rep = check_stability(sim)
     if not rep.stable:
         where = f"; dominant mode on {', '.join(rep.dominant_joints)}" if rep.dominant_joints else ""
         why = f" ({rep.note})" if rep.note else ""
         print(f"hpf-pin: warning: the linearised loop is unstable with its robust terms and learning off: "
-              f"spectral radius {rep.spectral_radius:.6f} in contact, {rep.free_space_radius:.6f} in free space"
+              f"spectral radius {radius_text(rep.spectral_radius)} in contact, {radius_text(rep.free_space_radius)} "
+              "in free space"
               f"{where}{why}; only the robust terms can carry it (see docs/gains.md)", file=sys.stderr, flush=True)
 
 

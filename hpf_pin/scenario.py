@@ -78,6 +78,21 @@ def _read_urdf(path) -> str:
         raise ConfigError(f"robot.urdf: {str(path)!r}: cannot be read as text ({exc})") from None
 
 
+def check_joint_limits(robot: RobotModel, theta: np.ndarray, field: str) -> None:
+    """ConfigError unless each joint value (one per DOF, [rad or m]) is finite and within its joint's URDF
+    limits, a value on a limit included. A continuous joint, or one whose URDF gives no range
+    (lower >= upper), has no limits."""
+    lo, hi = robot.position_limits()
+    limited = ~robot.manifold.continuous & np.isfinite(lo) & np.isfinite(hi) & (lo < hi)
+    for i, (x, name) in enumerate(zip(theta, robot.joint_names)):
+        if not np.isfinite(x):
+            raise ConfigError(f"{field}.{i}: {x}: joint {name!r}: expected a finite number")
+        if limited[i] and not lo[i] <= x <= hi[i]:
+            unit = "m" if robot.manifold.model.joints[i + 1].shortname().startswith("JointModelP") else "rad"
+            raise ConfigError(f"{field}.{i}: {x:.6g}: joint {name!r} must be within its URDF limits "
+                              f"[{lo[i]:.6g}, {hi[i]:.6g}] {unit}")
+
+
 def check_mass_matrix(robot: RobotModel, q0, field: str) -> None:
     """ConfigError unless M(q0) is finite and positive definite (every joint moves some mass or inertia)."""
     M = robot.mass_matrix(q0)
@@ -120,6 +135,7 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
         raise ConfigError(f"{what} asks for m = {m} task dimensions of an arm with n = {n} joints; "
                           f"m must be at most n")
     theta0 = as_vector(cfg.robot.q0, n, "robot.q0")  # one value per DOF [rad or m]
+    check_joint_limits(robot, theta0, "robot.q0")
     q0 = robot.from_chart(theta0)  # the configuration (nq,)
     check_mass_matrix(robot, q0, "robot.name" if cfg.robot.name is not None else "robot.urdf")
     check_mass_matrix(models.nominal, q0, "nominal")

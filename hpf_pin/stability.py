@@ -44,7 +44,7 @@ import pinocchio as pin
 from .simulation import References, Simulation
 from .trajectories import Constant, VectorTrajectory
 
-__all__ = ["StabilityReport", "check_stability", "linearise"]
+__all__ = ["StabilityReport", "check_stability", "linearise", "radius_text"]
 
 _NEUTRAL_TOL = 2e-3  # |lambda - 1| below which a free-space force-direction mode is neutral
 
@@ -71,8 +71,8 @@ class StabilityReport:
 
     def summary(self) -> str:
         verdict = "stable" if self.stable else "UNSTABLE"
-        s = (f"closed-loop spectral radius {self.spectral_radius:.6f} in contact, "
-             f"{self.free_space_radius:.6f} in free space: {verdict}")
+        s = (f"closed-loop spectral radius {radius_text(self.spectral_radius)} in contact, "
+             f"{radius_text(self.free_space_radius)} in free space: {verdict}")
         if self.dominant_joints:
             s += f"; dominant mode on {', '.join(self.dominant_joints)}"
         if self.note:
@@ -215,6 +215,8 @@ class _Loop:
                 self.set(z)
                 return True
             A = linearise(self)
+            if not np.all(np.isfinite(A)):
+                return False
             try:
                 dz = -np.linalg.solve(A - np.eye(len(r)), r)
             except np.linalg.LinAlgError:
@@ -224,19 +226,28 @@ class _Loop:
 
 
 def linearise(loop: _Loop, eps: float = 1e-7) -> np.ndarray:
-    """The Jacobian of the one-period map at the loop's current state (central differences)."""
+    """The Jacobian of the one-period map at the loop's current state (central differences); NaN where a
+    period fails on non-finite numbers (a state or a gain that overflows)."""
     z0 = loop.get()
     dim = sum(loop.sizes)
-    A = np.empty((dim, dim))
-    base = loop.step_map(z0)
-    for i in range(dim):
-        e = np.zeros(dim)
-        e[i] = eps
-        zp = loop.step_map(loop.plus(z0, e))
-        zm = loop.step_map(loop.plus(z0, -e))
-        A[:, i] = (loop.minus(zp, base) - loop.minus(zm, base)) / (2 * eps)
+    A = np.full((dim, dim), np.nan)
+    try:
+        base = loop.step_map(z0)
+        for i in range(dim):
+            e = np.zeros(dim)
+            e[i] = eps
+            zp = loop.step_map(loop.plus(z0, e))
+            zm = loop.step_map(loop.plus(z0, -e))
+            A[:, i] = (loop.minus(zp, base) - loop.minus(zm, base)) / (2 * eps)
+    except (np.linalg.LinAlgError, FloatingPointError):
+        A[:] = np.nan
     loop.set(z0)
     return A
+
+
+def radius_text(x: float) -> str:
+    """A spectral radius as the reports write it (6 decimals; a huge one in exponent form)."""
+    return f"{x:.6f}" if x < 1e6 else f"{x:.3g}"
 
 
 def _dominant_joints(loop: _Loop, vec: np.ndarray, names: list[str], share: float = 0.2) -> list[str]:
@@ -257,6 +268,8 @@ def _free_space(sim: Simulation) -> tuple[float, list[float]]:
     loop = _Loop(sim, contact=False)
     loop.freeze()
     A = linearise(loop)
+    if not np.all(np.isfinite(A)):
+        return np.inf, []
     lam, V = np.linalg.eig(A)
     n = sim.plant.robot.n
     q0 = loop.get()[0]
