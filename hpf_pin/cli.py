@@ -437,16 +437,12 @@ def _engine(args):
 
 @contextlib.contextmanager
 def _pruned_on_failure(out: Path) -> Iterator[None]:
-    """If the command fails, the output folders it made and left empty are removed again (never a file)."""
-    try:
-        yield
-    except BaseException:
-        import os
+    """If the block fails, the folders made in it (under ``out``) and left empty are removed again (never a file,
+    nor a folder that was there before); main() does the same for every folder a command makes."""
+    from .guards import removed_on_failure
 
-        for folder, _, _ in sorted(os.walk(out), key=lambda w: -len(w[0])):
-            with contextlib.suppress(OSError):
-                os.rmdir(folder)  # only an empty folder goes
-        raise
+    with removed_on_failure():
+        yield
 
 
 def _study_out(args, name: str, what: str) -> Path:
@@ -681,10 +677,13 @@ def _parse(argv: Optional[Sequence[str]]):
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """The ``hpf-pin`` command; returns the exit status (never raises, whatever the input)."""
+    from .guards import removed_on_failure
+
     with _terminate_as_interrupt(), _warnings_once():
         try:
             args = _parse(argv)
-            return args.func(args)
+            with removed_on_failure():  # a command that fails leaves no folder it made
+                return args.func(args)
         except SystemExit as exc:  # argparse: --help (0) or a usage error (2, its line already printed)
             return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_BAD_INPUT)
         except HpfPinError as exc:

@@ -5,7 +5,8 @@ period; :func:`log_bytes` is its size. :func:`check_run_size` refuses a run whos
 periods exceed :data:`MAX_STEPS`, or whose logs (with a working copy for the metrics and
 the files) would take more than :data:`MEMORY_SHARE` of the memory available now, with
 the estimate in the message. :func:`writable_dir` and :func:`writable_file` make sure an
-output can be written before the run computes it; :func:`readable_file` and :func:`read_file`
+output can be written before the run computes it (and :func:`removed_on_failure` removes the
+folders they made if the command then fails); :func:`readable_file` and :func:`read_file`
 that an input is a regular file (not a folder, FIFO, device or symlink loop) that can be
 read. :func:`captured_stderr` catches what C++ code (urdfdom, inside Pinocchio) prints to
 the process's stderr, so that only our own words reach the terminal.
@@ -27,7 +28,7 @@ from .errors import ConfigError
 
 __all__ = ["MAX_STEPS", "MAX_SUBSTEPS", "MAX_RBF_NODES", "MAX_RBF_SIZE", "MEMORY_SHARE", "log_bytes",
            "available_memory", "check_run_size", "check_window", "writable_dir", "writable_file", "readable_file",
-           "read_file", "read_text", "MAX_URDF_BYTES", "captured_stderr"]
+           "read_file", "read_text", "MAX_URDF_BYTES", "removed_on_failure", "captured_stderr"]
 
 MAX_STEPS = 100_000_000  # control periods of one run
 MAX_SUBSTEPS = 1000  # integration steps per control period
@@ -107,7 +108,10 @@ def _reason(exc: OSError) -> str:
 
 
 def writable_dir(path: str | Path, field: str) -> Path:
-    """``path`` as a folder that exists (created if needed) and can be written to (ConfigError otherwise)."""
+    """``path`` as a folder that exists (created if needed) and can be written to (ConfigError otherwise).
+
+    The folders it creates are noted for :func:`removed_on_failure`.
+    """
     path = Path(path)
     try:
         blocked = path.exists() and not path.is_dir()
@@ -115,6 +119,7 @@ def writable_dir(path: str | Path, field: str) -> Path:
         blocked = False  # mkdir says why below
     if blocked:
         raise ConfigError(f"{field}: {str(path)!r}: exists and is not a folder; give a folder to write into")
+    missing = _missing(path)
     try:
         path.mkdir(parents=True, exist_ok=True)
         fd, probe = tempfile.mkstemp(prefix=".hpf-pin-probe-", dir=path)
@@ -125,7 +130,57 @@ def writable_dir(path: str | Path, field: str) -> Path:
                           "write to") from None
     except ValueError as exc:  # a NUL byte in the path
         raise ConfigError(f"{field}: {str(path)!r}: not a usable path ({exc})") from None
+    finally:
+        made = [p for p in missing if os.path.isdir(p)]  # also those made before a deeper one failed
+        for block in _MADE:
+            block.extend(made)
     return path
+
+
+# ------------------------------------------------------------------ folders a command made
+_MADE: list[list[Path]] = []  # per open removed_on_failure() block: the folders writable_dir made meanwhile
+
+
+def _missing(path: Path) -> list[Path]:
+    """``path`` and those of its parents that do not exist yet (so mkdir would create them), outermost first."""
+    out: list[Path] = []
+    try:
+        while not os.path.lexists(path):
+            out.append(path)
+            if path.parent == path:
+                break
+            path = path.parent
+    except ValueError:  # a NUL byte: nothing will be created
+        return []
+    return out[::-1]
+
+
+@contextlib.contextmanager
+def removed_on_failure() -> Iterator[list[Path]]:
+    """If the block raises, the folders :func:`writable_dir` created in it are removed again, deepest first, each
+    with the empty folders inside it, when no file is left in them: a refused or failed command leaves no folder
+    it made. A folder that existed before the block is never removed; a file is never removed. Yields the list
+    of the folders made so far."""
+    made: list[Path] = []
+    _MADE.append(made)
+    try:
+        yield made
+    except BaseException:
+        _remove_empty(made)
+        raise
+    finally:
+        for i, block in enumerate(_MADE):
+            if block is made:
+                del _MADE[i]
+                break
+
+
+def _remove_empty(folders: Sequence[Path]) -> None:
+    """Each folder and the folders inside it that are empty (bottom-up; a folder with a file in it stays)."""
+    for top in sorted(set(folders), key=lambda p: -len(p.parts)):
+        for folder, _, _ in sorted(os.walk(top), key=lambda w: -len(w[0])):
+            with contextlib.suppress(OSError):
+                os.rmdir(folder)  # only an empty folder goes
 
 
 def writable_file(path: str | Path, field: str) -> Path:
