@@ -329,7 +329,7 @@ def parser_errors(lines: Sequence[str]) -> list[str]:
     for line in lines:
         text = line.strip()
         if text.startswith("Error:"):
-            text = text[len("Error:"):].strip()
+            text = re.sub(r"(\d{20})\d{11,}", r"\1...", text[len("Error:"):].strip())  # a long number, shortened
             xml = re.match(r"Error=XML_ERROR_(\w+) ErrorID=\d+ \(0x[0-9a-fA-F]+\) Line number=(\d+)(?::\s*(.*))?", text)
             if xml:  # tinyxml's words
                 kind, line_no, rest = xml.groups()
