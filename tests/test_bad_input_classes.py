@@ -336,3 +336,14 @@ def test_a_sweep_of_overflowing_gains_has_diverged_rows_and_its_reports(tmp_path
     assert [r["status"] for r in rows] == ["diverged", "diverged", "ok"]
     assert (tmp_path / "s" / "figure.png").stat().st_size > 0 and (tmp_path / "s" / "summary.md").is_file()
     assert "internal error" not in capfd.readouterr().err
+
+
+def test_a_distribution_near_the_largest_float_has_a_finite_centre():
+    """The centre, where a study validates its draws, does not overflow (a * b, a + b would)."""
+    import math
+
+    from hpf_pin.study.distributions import parse_distribution
+
+    for text in ("loguniform(1e300, 1e308)", "uniform(1e308, 1.7e308)", "uniform(-1.7e308, -1e308)"):
+        c = parse_distribution(text, "--sample x").center()
+        assert math.isfinite(c) and abs(c) >= 1e300, (text, c)

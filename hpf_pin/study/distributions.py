@@ -45,11 +45,11 @@ class Distribution:
         """A typical value: the middle (geometric for loguniform), the mean, the first choice."""
         a = self.args
         if self.kind == "uniform":
-            return 0.5 * (a[0] + a[1])
+            return 0.5 * a[0] + 0.5 * a[1]  # not (a + b) / 2, which overflows near the largest float
         if self.kind == "normal":
             return a[0]
         if self.kind == "loguniform":
-            return math.sqrt(a[0] * a[1])
+            return math.sqrt(a[0]) * math.sqrt(a[1])
         return a[0]
 
     def bounds(self) -> tuple[float, float]:
