@@ -28,7 +28,7 @@ from .errors import ConfigError
 
 __all__ = ["MAX_STEPS", "MAX_SUBSTEPS", "MAX_RBF_NODES", "MAX_RBF_SIZE", "MEMORY_SHARE", "log_bytes",
            "available_memory", "check_run_size", "check_window", "writable_dir", "writable_file", "readable_file",
-           "read_file", "read_text", "MAX_URDF_BYTES", "removed_on_failure", "captured_stderr"]
+           "read_file", "read_text", "existing_dir", "MAX_URDF_BYTES", "removed_on_failure", "captured_stderr"]
 
 MAX_STEPS = 100_000_000  # control periods of one run
 MAX_SUBSTEPS = 1000  # integration steps per control period
@@ -197,10 +197,12 @@ def writable_file(path: str | Path, field: str) -> Path:
 
 
 # ------------------------------------------------------------------ input files
-def _kind(mode: int, what: str) -> Optional[str]:
-    """What a file of ``mode`` is, when it is not a regular file (None for one)."""
-    if stat.S_ISREG(mode):
+def _kind(mode: int, what: str, folder: bool = False) -> Optional[str]:
+    """What a file of ``mode`` is, when it is not a regular file (or, with ``folder``, not a folder); else None."""
+    if stat.S_ISDIR(mode) if folder else stat.S_ISREG(mode):
         return None
+    if stat.S_ISREG(mode):
+        return f"is a file, not a {what}"
     if stat.S_ISDIR(mode):
         return f"is a folder, not a {what}"
     if stat.S_ISFIFO(mode):
@@ -250,6 +252,21 @@ def readable_file(path: str | Path, field: str, what: str = "file", max_bytes: O
         raise error(f"{name} is {_size(st.st_size)}: a {what} may be at most {_size(max_bytes)}")
     if not os.access(path, os.R_OK):
         raise error(f"{name} cannot be read (no read permission)")
+    return path
+
+
+def existing_dir(path: str | Path, field: str, what: str = "folder", error: type = ConfigError) -> Path:
+    """``path`` as a folder that exists; otherwise ``error`` saying what it is (see :func:`readable_file`)."""
+    path = Path(path)
+    try:
+        st = os.stat(path)
+    except ValueError as exc:
+        raise error(f"{field} {str(path)!r} is not a usable path ({exc})") from None
+    except OSError as exc:
+        raise error(f"{field} {str(path)!r} {_unreachable(path, exc)}") from None
+    kind = _kind(st.st_mode, what, folder=True)
+    if kind is not None:
+        raise error(f"{field} {str(path)!r} {kind}")
     return path
 
 

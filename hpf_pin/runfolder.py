@@ -211,9 +211,9 @@ def read_run(run_dir: str | Path, require: Sequence[str] = ("t",)) -> SavedRun:
     ``require`` names arrays the log must hold. ConfigError names what is missing or too new.
     """
     from .config import load_config
-    from .guards import readable_file
+    from .guards import existing_dir, readable_file
 
-    run_dir = Path(run_dir)
+    run_dir = existing_dir(run_dir, "not a saved run:", "run folder")
     cfg_path, log_path = run_dir / "config.yaml", run_dir / "log.npz"
     for p, what in ((cfg_path, "config file"), (log_path, "log")):
         if not os.path.lexists(p):

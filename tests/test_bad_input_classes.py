@@ -161,6 +161,12 @@ CASES = [
     ("view-run-json-folder", view(lambda d: (d / "run.json").unlink() or (d / "run.json").mkdir()),
      ["run.json' is a folder"]),
     ("view-urdf-fifo", view(lambda d: _urdf_to(d, fifo)), ["arm.urdf' is a FIFO"]),
+    ("view-a-fifo", with_file("run", fifo, command("view", "{tmp}/run", "--html", "{tmp}/p.html")),
+     ["not a saved run: '", "run' is a FIFO (a named pipe), not a run folder"]),
+    ("view-a-symlink-loop", with_file("run", loop, command("view", "{tmp}/run", "--html", "{tmp}/p.html")),
+     ["run' is a symlink loop"]),
+    ("view-a-file", command("view", "{file}", "--html", "{tmp}/p.html"), ["file.txt' is a file, not a run folder"]),
+    ("view-a-device", command("view", "/dev/zero", "--html", "{tmp}/p.html"), ["'/dev/zero' is a device"]),
     # serve --host: an address of this machine, checked before the server starts
     ("serve-not-a-host", command("serve", "--host", "not a host!"),
      ["--host: 'not a host!': not an IP address or a host name; give an IPv4 address of this machine"]),
