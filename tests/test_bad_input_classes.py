@@ -235,12 +235,14 @@ def test_bad_input_is_one_short_line_exit_2_and_no_folder_made(build, words, tmp
 
 
 def test_a_folder_that_was_there_stays_and_only_what_the_command_made_goes(tmp_path, capfd):
-    """--out an existing folder holding an empty folder of the user's: compare makes its run folders, is refused,
-    and removes them; the user's folders stay."""
+    """A refused sweep removes the folders it made (keep/a/b) and none that was there: not keep, nor the user's
+    empty keep/mine, whether --out is below them or is keep itself."""
     (tmp_path / "keep" / "mine").mkdir(parents=True)
-    cfg = write_config(tmp_path, SHORT, dict(RAW, runs=[{"name": "A"}, {"name": "B"}]))
-    _one_line(main(["compare", cfg, "--scheduler", NOBODY, "--out", str(tmp_path / "keep")]), capfd, ["--scheduler"])
-    assert _folders(tmp_path) == {".", "keep", "keep/mine"}
+    cfg = write_config(tmp_path, SHORT)
+    for out in ("keep/a/b", "keep"):
+        argv = ["sweep", cfg, "--set", "controller.K_pp=10,20", "--scheduler", NOBODY, "--out", str(tmp_path / out)]
+        _one_line(main(argv), capfd, [])
+        assert _folders(tmp_path) == {".", "keep", "keep/mine"}, out
 
 
 def test_q0_on_a_limit_and_a_50_file_chain_are_fine(tmp_path):
