@@ -6,7 +6,7 @@ the scenario is built (:mod:`hpf_pin.scenario`), again naming the field.
 
 A file may start with ``extends: base.yaml`` (relative to the file): its values are then
 merged over the base's (mappings recursively, lists and scalars replaced), and the base
-may extend another file in turn.
+may extend another file in turn (at most :data:`MAX_EXTENDS` files in one chain).
 """
 
 from __future__ import annotations

@@ -2,9 +2,11 @@
 
 The reader refuses what PyYAML alone would accept in silence or choke on: a key given
 twice in one mapping, aliases that expand past :data:`MAX_VALUES` values (a "billion
-laughs" document), a recursive alias, nesting deeper than :data:`MAX_DEPTH` and files
-over :data:`MAX_BYTES`. :func:`format_errors` renders a pydantic ValidationError as
-``<field>: <value>: <what is allowed>`` per error, with the config path of the field
+laughs" document), a recursive alias, nesting deeper than :data:`MAX_DEPTH`, files
+over :data:`MAX_BYTES` and integers of more than :data:`MAX_DIGITS` digits (Python's own
+int() refuses 4300); :func:`show` prints a value of any size. :func:`format_errors`
+renders a pydantic ValidationError as ``<field>: <value>: <what is allowed>`` per error,
+with the config path of the field
 (the union tags and validator names pydantic puts in its locations are left out).
 """
 
