@@ -208,14 +208,15 @@ def _cmd_inspect(args) -> int:
 
 def _stability_warning(sim) -> None:
     """One line on stderr if the linearised loop is unstable (see hpf_pin.stability)."""
-    from .stability import check_stability
+    from .stability import check_stability, radius_text
 
     rep = check_stability(sim)
     if not rep.stable:
         where = f"; dominant mode on {', '.join(rep.dominant_joints)}" if rep.dominant_joints else ""
         why = f" ({rep.note})" if rep.note else ""
         print(f"hpf-pin: warning: the linearised loop is unstable with its robust terms and learning off: "
-              f"spectral radius {rep.spectral_radius:.6f} in contact, {rep.free_space_radius:.6f} in free space"
+              f"spectral radius {radius_text(rep.spectral_radius)} in contact, {radius_text(rep.free_space_radius)} "
+              "in free space"
               f"{where}{why}; only the robust terms can carry it (see docs/gains.md)", file=sys.stderr, flush=True)
 
 
@@ -253,8 +254,10 @@ def _cmd_view(args) -> int:
 
 
 def _cmd_serve(args) -> int:
+    from .viz.meshcat_server import check_host
     from .viz.meshcat_server import main as serve
 
+    check_host(args.host)  # before anything is printed: a host that is no address is one error line
     print("hpf-pin: meshcat server; pass its zmq_url to `hpf-pin run --viz --zmq-url` (Ctrl-C to stop)",
           file=sys.stderr, flush=True)
     return serve(["--host", args.host])
@@ -291,12 +294,14 @@ def _cmd_init(args) -> int:
 
 def _positive(text: str) -> float:
     """A finite number > 0 (an argparse type)."""
+    from .configio import abbreviated
+
     try:
         x = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: not a number; expected a number > 0") from None
+        raise argparse.ArgumentTypeError(f"{abbreviated(text)!r}: not a number; expected a number > 0") from None
     if not (x > 0 and x < float("inf")):
-        raise argparse.ArgumentTypeError(f"{text}: expected a finite number > 0")
+        raise argparse.ArgumentTypeError(f"{abbreviated(text)}: expected a finite number > 0")
     return x
 
 
@@ -309,10 +314,15 @@ def _whole(lo: int, hi: int, what: str = "a whole number", shown: str = ""):
     top = shown or str(hi)
 
     def parse(text: str) -> int:
+        from .configio import abbreviated
+
         try:
-            n = int(text)
+            n = int(text) if len(text) <= 100 else None  # int() of a longer one is slow, or refused
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; expected {lo} to {top}") from None
+            raise argparse.ArgumentTypeError(f"{abbreviated(text)!r}: not a whole number; expected {lo} to {top}") \
+                from None
+        if n is None:
+            raise argparse.ArgumentTypeError(f"{abbreviated(text)!r}: expected {what} from {lo} to {top}")
         if not lo <= n <= hi:
             raise argparse.ArgumentTypeError(f"{n}: expected {what} from {lo} to {top}")
         return n
@@ -428,16 +438,12 @@ def _engine(args, log: Optional[Path] = None):
 
 @contextlib.contextmanager
 def _pruned_on_failure(out: Path) -> Iterator[None]:
-    """If the command fails, the output folders it made and left empty are removed again (never a file)."""
-    try:
-        yield
-    except BaseException:
-        import os
+    """If the block fails, the folders made in it (under ``out``) and left empty are removed again (never a file,
+    nor a folder that was there before); main() does the same for every folder a command makes."""
+    from .guards import removed_on_failure
 
-        for folder, _, _ in sorted(os.walk(out), key=lambda w: -len(w[0])):
-            with contextlib.suppress(OSError):
-                os.rmdir(folder)  # only an empty folder goes
-        raise
+    with removed_on_failure():
+        yield
 
 
 def _study_out(args, name: str, what: str) -> Path:
@@ -706,10 +712,13 @@ def _parse(argv: Optional[Sequence[str]]):
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """The ``hpf-pin`` command; returns the exit status (never raises, whatever the input)."""
+    from .guards import removed_on_failure
+
     with _terminate_as_interrupt(), _warnings_once():
         try:
             args = _parse(argv)
-            return args.func(args)
+            with removed_on_failure():  # a command that fails leaves no folder it made
+                return args.func(args)
         except SystemExit as exc:  # argparse: --help (0) or a usage error (2, its line already printed)
             return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_BAD_INPUT)
         except ClusterError as exc:  # the input was fine; the cluster went (what finished is written)

@@ -319,9 +319,10 @@ def _manifest(folder: Path, kind: str, write_id: str, extra: Optional[dict]) -> 
 
 
 def _read_json(path: Path):
+    from .guards import read_file
+
     try:
-        with open(path, "rb") as f:
-            return json.loads(f.read().decode("utf-8"))
+        return json.loads(read_file(path, "file", "JSON file").decode("utf-8"))  # not a FIFO, folder, device
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ConfigError(f"{path}: not valid JSON: {exc}") from None
 
@@ -352,7 +353,7 @@ def _entries(path: Path, listed, version: int) -> dict:
 def read_manifest(folder: str | Path) -> Optional[Manifest]:
     """The run.json of ``folder`` (None if it has none); ConfigError if it does not read or is too new."""
     path = Path(folder) / MANIFEST
-    if not path.is_file():
+    if not os.path.lexists(path):
         return None
     info = _read_json(path)
     version = info.get("format_version") if isinstance(info, dict) else None

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO, Optional, Sequence
@@ -139,8 +140,10 @@ class SavedRun:
 
 
 def _read_json(path: Path):
+    from .guards import read_text
+
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        return json.loads(read_text(path, "file", "JSON file"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ConfigError(f"{path}: not valid JSON: {exc}") from None
 
@@ -178,15 +181,18 @@ def read_run(run_dir: str | Path, require: Sequence[str] = ("t",)) -> SavedRun:
 
 def _read(run_dir: Path, require: Sequence[str]) -> SavedRun:
     from .config import load_config
+    from .guards import existing_dir, readable_file
 
+    run_dir = existing_dir(run_dir, "not a saved run:", "run folder")
     cfg_path, log_path = run_dir / "config.yaml", run_dir / "log.npz"
-    manifest = read_manifest(run_dir) if run_dir.is_dir() else None
+    manifest = read_manifest(run_dir)
     if manifest is not None and manifest.kind != "run":
         raise ConfigError(f"{run_dir} is a {manifest.kind} hpf_pin wrote, not a run: give one of its runs "
                           f"({run_dir}/<run>)")
-    for p in (cfg_path, log_path):
-        if not p.is_file():
+    for p, what in ((cfg_path, "config file"), (log_path, "log")):
+        if not os.path.lexists(p):
             raise ConfigError(f"{run_dir} is not a saved run: {p.name} is missing")
+        readable_file(p, "file", what)  # not a folder, FIFO, device or symlink loop
     if manifest is not None and manifest.hashed:
         verify(run_dir, manifest)
     cfg = load_config(cfg_path)
@@ -199,6 +205,6 @@ def _read(run_dir: Path, require: Sequence[str]) -> SavedRun:
     if len(rows) > 1 or any(a.ndim == 0 for a in arrays.values()):
         raise ConfigError(f"{log_path}: the arrays have different numbers of rows {sorted(rows)}; the log is corrupt")
     metrics_path = run_dir / "metrics.json"
-    metrics = _read_json(metrics_path) if metrics_path.is_file() else None
+    metrics = _read_json(metrics_path) if os.path.lexists(metrics_path) else None
     version, found = (manifest.format_version, manifest.versions) if manifest is not None else (0, {})
     return SavedRun(run_dir, cfg, arrays, K_minus, metrics, version, found)

@@ -20,6 +20,7 @@ from .config import ScenarioConfig
 from .controllers import ControllerContext
 from .environment import ContactEnvironment
 from .errors import ConfigError
+from .guards import MAX_URDF_BYTES, read_text
 from .methods import build_controller, build_observer
 from .observers import ObserverContext
 from .perturbation import perturb_urdf
@@ -72,12 +73,24 @@ def build_models(cfg: ScenarioConfig) -> Models:
 def _read_urdf(path) -> str:
     """The URDF's text (ConfigError naming robot.urdf when it cannot be read)."""
     try:
-        if not path.is_file():
-            raise ConfigError(f"robot.urdf: file {str(path)!r} does not exist")
-        return path.read_text(encoding="utf-8")
-    except (OSError, ValueError) as exc:  # unreadable, not UTF-8, a name too long
-        why = getattr(exc, "strerror", None) or exc
-        raise ConfigError(f"robot.urdf: {str(path)!r}: cannot be read as text ({why})") from None
+        return read_text(path, "robot.urdf: file", "URDF", MAX_URDF_BYTES)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"robot.urdf: {str(path)!r}: cannot be read as text ({exc})") from None
+
+
+def check_joint_limits(robot: RobotModel, theta: np.ndarray, field: str) -> None:
+    """ConfigError unless each joint value (one per DOF, [rad or m]) is finite and within its joint's URDF
+    limits, a value on a limit included. A continuous joint, or one whose URDF gives no range
+    (lower >= upper), has no limits."""
+    lo, hi = robot.position_limits()
+    limited = ~robot.manifold.continuous & np.isfinite(lo) & np.isfinite(hi) & (lo < hi)
+    for i, (x, name) in enumerate(zip(theta, robot.joint_names)):
+        if not np.isfinite(x):
+            raise ConfigError(f"{field}.{i}: {x}: joint {name!r}: expected a finite number")
+        if limited[i] and not lo[i] <= x <= hi[i]:
+            unit = "m" if robot.manifold.model.joints[i + 1].shortname().startswith("JointModelP") else "rad"
+            raise ConfigError(f"{field}.{i}: {x:.6g}: joint {name!r} must be within its URDF limits "
+                              f"[{lo[i]:.6g}, {hi[i]:.6g}] {unit}")
 
 
 def check_mass_matrix(robot: RobotModel, q0, field: str) -> None:
@@ -122,6 +135,7 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
         raise ConfigError(f"{what} asks for m = {m} task dimensions of an arm with n = {n} joints; "
                           f"m must be at most n")
     theta0 = as_vector(cfg.robot.q0, n, "robot.q0")  # one value per DOF [rad or m]
+    check_joint_limits(robot, theta0, "robot.q0")
     q0 = robot.from_chart(theta0)  # the configuration (nq,)
     check_mass_matrix(robot, q0, "robot.name" if cfg.robot.name is not None else "robot.urdf")
     check_mass_matrix(models.nominal, q0, "nominal")

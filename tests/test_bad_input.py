@@ -174,7 +174,7 @@ CASES = [
     ("extends-missing", run_text("extends: nowhere.yaml\n"), ["extends: 'nowhere.yaml': file"]),
     ("extends-nul", run_text("extends: \"a\\0b.yaml\"\n"), ["extends:", "not a usable path"]),
     ("extends-not-mapping", run_text("extends: [a]\n"), ["extends: must be the path of a YAML file"]),
-    ("extends-a-folder", run_text("extends: .\n"), ["extends: '.': file"]),
+    ("extends-a-folder", run_text("extends: .\n"), ["extends: '.': file", "is a folder, not a config file"]),
     # the config's structure, in our words with the config path of the field
     ("unknown-key", run({"controller.K_dd": 1}), ["controller.K_dd: unknown key; allowed keys: type, K_pp"]),
     ("unknown-top-key", run({"simulaton": {}}), ["simulaton: unknown key; allowed keys: name, description"]),
@@ -285,7 +285,7 @@ CASES = [
     ("config-missing", command("run", "{tmp}/nope.yaml"), ["does not exist"]),
     ("config-is-a-folder", command("run", "{tmp}"), ["is a folder, not a config file"]),
     ("urdf-missing", run({"robot.urdf": "nowhere.urdf"}), ["robot.urdf: file", "nowhere.urdf"]),
-    ("urdf-is-a-folder", run({"robot.urdf": "."}), ["robot.urdf: file", "does not exist"]),
+    ("urdf-is-a-folder", run({"robot.urdf": "."}), ["robot.urdf: file", "is a folder, not a URDF"]),
     ("robot-name-unknown", run({"robot.urdf": None, "robot.name": "no_such_arm"}), ["robot.name: 'no_such_arm'"]),
     ("urdf-nul", run({"robot.urdf": "a\x00b.urdf"}), ["robot.urdf:", "not a usable path"]),
     ("urdf-not-text", run_urdf("", b"\xff\xfe<robot/>"), ["robot.urdf:", "cannot be read as text"]),
@@ -330,7 +330,7 @@ CASES = [
      ["format_version 99 is newer"]),
     ("view-bad-metrics", view(lambda d: (d / "metrics.json").write_text("{")), ["metrics.json: not valid JSON"]),
     ("view-log-is-a-folder", view(lambda d: (d / "log.npz").unlink() or (d / "log.npz").mkdir()),
-     ["log.npz is missing"]),
+     ["log.npz' is a folder, not a log"]),
     ("view-v2-changed-metrics", view(lambda d: (d / "metrics.json").write_text("{"), version=2),
      ["saved/metrics.json: 1 B, but run.json lists", "changed or truncated after hpf_pin wrote it"]),
     ("view-v2-same-size", view(lambda d: (d / "config.yaml").write_bytes((d / "config.yaml").read_bytes()
