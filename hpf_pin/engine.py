@@ -41,7 +41,7 @@ SCHEDULER_TIMEOUT = 20.0  # [s] a scheduler that answers no health query this lo
 #                           its connection, as a killed one does, is lost at once)
 ALLOWED_FAILURES = 3  # the embedded cluster reruns a run whose worker died this many times; the next death
 #                       makes it a failed row (KilledWorker). An external scheduler's own setting applies there
-FETCH_TIMEOUT = 120.0  # [s] to fetch a finished run's result (a worker that died holding it: the run reruns)
+FETCH_TIMEOUT = 120.0  # [s] the longest single wait for a finished run's result, the cluster checked between waits
 HEALTH_INTERVAL = 1.0  # [s] between two health queries while the engine waits for a run
 POLL = 0.05  # [s] between two looks at the runs in flight
 CLOSE_TIMEOUT = 10.0  # [s] for the client, and then the embedded cluster, to close
@@ -481,14 +481,16 @@ class Engine:
     def result(self, fut) -> Any:
         """The result of ``fut``, once it has one; RunLost if its worker kept dying, ClusterError if the
         cluster is lost meanwhile; the task's own exception as it is."""
+        slice_s = HEALTH_INTERVAL  # [s] a fetch waits at most this long before the cluster is checked again
         while True:
             self._wait(fut.done)
-            try:
-                return fut.result(timeout=FETCH_TIMEOUT)
+            try:  # a result whose worker died before it was fetched is rescheduled, and its fetch waits for the rerun
+                return fut.result(timeout=slice_s)
             except TimeoutError:
                 if fut.status == "error":
                     raise
-                self._checked_at = 0.0  # its result went with its worker before it was fetched: it runs again
+                slice_s = min(2 * slice_s, FETCH_TIMEOUT)  # a large result over a slow link gets longer slices
+                self._checked_at = 0.0
                 self.check()
             except BaseException as exc:  # noqa: BLE001  (Dask's CancelledError is asyncio's, a BaseException)
                 lost = _failure(self, exc)
