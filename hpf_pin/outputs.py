@@ -126,59 +126,69 @@ def _fsync_dir(path: Path, strict: bool = True) -> None:
 
 
 # ------------------------------------------------------------------ locks
-def _lock(path: Path, shared: bool = False, wait: Optional[float] = 0.0) -> Optional[int]:
-    """A descriptor of folder ``path`` holding a flock, or None if ``wait`` [s] passed (or locks do not work here);
-    ``wait`` None: until the lock is free."""
-    if fcntl is None:
-        return None
+# A lock is on a folder's inode, but readers and writers name the folder by its path, and a swap
+# renames another folder to that path. So a lock counts only once the path is seen, after it was
+# taken, to still name the folder locked; if a swap came between, it is taken again on what the
+# path names now. While it is held, no swap can rename that folder away (a writer renames a
+# folder only while it holds its exclusive lock).
+UNLOCKED = -1  # what _lock returns where locks do not work: held, but without a lock
+
+
+def _same(fd: int, path: Path) -> bool:
+    """Whether ``path`` still names the folder open as ``fd``."""
     try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        st = os.stat(path)
     except OSError:
+        return False
+    held = os.fstat(fd)
+    return (st.st_dev, st.st_ino) == (held.st_dev, held.st_ino)
+
+
+def _flock(fd: int, shared: bool, end: Optional[float]) -> Optional[bool]:
+    """Lock ``fd``: True when held, False if the time ``end`` (monotonic [s]; None: no end) passed first, None if
+    this filesystem has no locks."""
+    mode = fcntl.LOCK_SH if shared else fcntl.LOCK_EX
+    try:
+        if end is None:
+            fcntl.flock(fd, mode)
+            return True
+        while True:
+            try:
+                fcntl.flock(fd, mode | fcntl.LOCK_NB)
+                return True
+            except BlockingIOError:
+                if time.monotonic() >= end:
+                    return False
+                time.sleep(0.02)
+    except OSError:  # no locks on this filesystem
         return None
-    if wait is None:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_SH if shared else fcntl.LOCK_EX)
-            return fd
-        except OSError:  # no locks on this filesystem
-            os.close(fd)
-            return None
-    end = time.monotonic() + wait
+
+
+def _lock(path: Path, shared: bool = False, wait: Optional[float] = 0.0, follow: bool = True) -> Optional[int]:
+    """A descriptor of the folder ``path`` names, holding a flock taken while ``path`` named it (see above); None if
+    ``path`` is missing or ``wait`` [s] passed (None: until the lock is free); :data:`UNLOCKED` where locks do not
+    work. If a swap replaced the folder meanwhile, the one ``path`` names now is locked, unless not ``follow``."""
+    if fcntl is None:
+        return UNLOCKED
+    end = None if wait is None else time.monotonic() + wait
     while True:
         try:
-            fcntl.flock(fd, (fcntl.LOCK_SH if shared else fcntl.LOCK_EX) | fcntl.LOCK_NB)
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        except OSError:
+            return None
+        got = _flock(fd, shared, end)
+        if got and _same(fd, path):
             return fd
-        except BlockingIOError:
-            if time.monotonic() >= end:
-                break
-            time.sleep(0.02)
-        except OSError:  # no locks on this filesystem
-            break
-    os.close(fd)
-    return None
+        os.close(fd)
+        if got is None:
+            return UNLOCKED
+        if not got or not follow:
+            return None
 
 
 def _unlock(fd: Optional[int]) -> None:
-    if fd is not None:
+    if fd is not None and fd != UNLOCKED:
         os.close(fd)  # closing releases the flock
-
-
-def _busy(path: Path) -> bool:
-    """A leftover whose writer is alive (it holds the lock)."""
-    if fcntl is None:
-        return False
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return False
-    except BlockingIOError:
-        return True
-    except OSError:  # no locks on this filesystem
-        return False
-    finally:
-        os.close(fd)
 
 
 # ------------------------------------------------------------------ leftovers
@@ -197,23 +207,37 @@ def _exists(p: Path) -> bool:
 
 
 def _recover_one(dest: Path) -> list[str]:
+    """Put right the leftovers beside ``dest``, each held (its exclusive lock) while it is removed or renamed back:
+    one whose writer is alive, or that another command is putting right, is left alone."""
     new, old = _beside(dest, NEW), _beside(dest, OLD)
     done = []
-    if _exists(new) and not _busy(new):
-        shutil.rmtree(new, ignore_errors=True)
-        done.append(f"removed {new.name}")
+    if _exists(new):
+        fd = _lock(new, follow=False)
+        if fd is not None:
+            try:
+                shutil.rmtree(new, ignore_errors=True)
+            finally:
+                _unlock(fd)
+            done.append(f"removed {new.name}")
     if not _exists(old):
         return done
-    if not _exists(dest):
-        end = time.monotonic() + READ_WAIT
-        while _busy(old) and time.monotonic() < end:  # a writer between its two renames
-            time.sleep(0.02)
-        if not _exists(dest) and _exists(old) and not _busy(old):
-            os.rename(old, dest)
-            done.append(f"restored {dest.name} from {old.name}")
-    elif not _busy(old):
-        shutil.rmtree(old, ignore_errors=True)
-        done.append(f"removed {old.name}")
+    missing = not _exists(dest)  # then a writer may be between its two renames: waited for
+    fd = _lock(old, wait=READ_WAIT if missing else 0.0, follow=False)
+    if fd is None:
+        return done
+    try:
+        if not _exists(dest):
+            try:
+                os.rename(old, dest)
+                done.append(f"restored {dest.name} from {old.name}")
+            except OSError:
+                if not _exists(dest):
+                    raise  # else a writer swapped a new one in meanwhile; the old one goes next time
+        else:
+            shutil.rmtree(old, ignore_errors=True)
+            done.append(f"removed {old.name}")
+    finally:
+        _unlock(fd)
     return done
 
 
@@ -231,6 +255,16 @@ def recover(path: str | Path) -> list[str]:
     return done
 
 
+def _shared(path: Path) -> Optional[int]:
+    """A shared lock on folder ``path`` (see :func:`_lock`); a writer between its two renames is waited for."""
+    end = time.monotonic() + READ_WAIT
+    while True:
+        fd = _lock(path, shared=True, wait=LOCK_WAIT)
+        if fd is not None or _exists(path) or not _exists(_beside(path, OLD)) or time.monotonic() >= end:
+            return fd
+        recover(path)  # waits while the writer holds the old folder (or puts back a dead writer's)
+
+
 @contextlib.contextmanager
 def reading(path: str | Path) -> Iterator[Path]:
     """Folder ``path`` recovered and held while the block reads it (a shared lock on it, and on the folders up to
@@ -238,8 +272,10 @@ def reading(path: str | Path) -> Iterator[Path]:
     recover(path)
     dest = _target(path)
     held = [p for p in list(dest.parents)[:3] if (p / MANIFEST).is_file()][::-1] + [dest]
-    fds = [_lock(p, shared=True, wait=LOCK_WAIT) for p in held if p.is_dir()]
+    fds = []
     try:
+        for p in held:
+            fds.append(_shared(p))
         yield Path(path)
     finally:
         for fd in reversed(fds):
@@ -540,28 +576,37 @@ def _remove_empty(made: list[Path]) -> None:
 
 
 def _staging(new: Path, dest: Path, field: str, wait: float) -> Optional[int]:
-    """Make and lock the staging folder ``new`` of ``dest``; another writer's is waited for up to ``wait`` [s]."""
+    """Make and lock the staging folder ``new`` of ``dest``; another writer's is waited for up to ``wait`` [s].
+
+    The folder made is this writer's once it holds its lock and it is still at ``new``, empty: until then it looks
+    like a dead writer's, and a :func:`recover` may delete it (and another writer make its own there)."""
     end = time.monotonic() + wait
     while True:
         try:
             os.mkdir(new)
-            return _lock(new)
         except FileExistsError:
             recover(dest)  # a dead writer's staging folder goes
             if _exists(new) and time.monotonic() >= end:
                 raise ConfigError(f"{field}: {str(dest)!r}: another hpf-pin command is writing it now (it holds "
                                   f"{new.name}); try again when it has finished") from None
             time.sleep(0.05)
+            continue
+        fd = _lock(new, wait=1.0, follow=False)  # a recover() holds it only for a moment
+        if fd is None:
+            continue  # deleted meanwhile, or another writer's now: made again, or waited for
+        if not os.listdir(new):
+            return fd
+        shutil.rmtree(new, ignore_errors=True)  # a dead writer's, made there after this one's was deleted
+        _unlock(fd)
 
 
 def _swap(new: Path, dest: Path) -> None:
     """Move ``dest`` aside, ``new`` in, and delete the old one; on a failure before ``new`` is in, ``dest`` is put
     back. Nothing after the second rename raises (a leftover is for :func:`recover`)."""
     old = _beside(dest, OLD)
-    held = None
-    moved = _exists(dest)
+    held = _lock(dest, wait=None) if _exists(dest) else None  # its readers finish first (each holds it for one read)
+    moved = held is not None
     if moved:
-        held = _lock(dest, wait=None)  # readers of the old folder finish first (each holds it for one read)
         try:
             os.rename(dest, old)
         except BaseException:
