@@ -8,14 +8,18 @@ manifest holds ``format_version``, ``kind`` ("run" or "comparison"), ``write_id`
 this write), the versions that wrote it, and ``files``: every file below the folder (but
 run.json) with its ``size`` [B] and ``sha256``. A writer holds an exclusive lock (``flock``)
 on the staging folder and, while it swaps, on the old one; a reader (:func:`reading`) holds
-a shared lock on the folder it reads: a reader sees one write or the other, never a mix.
+a shared lock on the folder it reads: a reader sees one write or the other, never a mix. A
+lock is on a folder, not on its path: it counts once the path is seen to name the folder
+locked, after the lock was taken (a reader that waited through a swap then locks the folder
+swapped in).
 
 A command that dies in between leaves a leftover beside NAME. :func:`recover`, which every
 write and read of NAME calls first, puts it right:
 
 - NAME missing and ``.NAME.hpf-pin-old`` there: the old folder is renamed back;
 - otherwise ``.NAME.hpf-pin-old`` is deleted, and so is ``.NAME.hpf-pin-new`` (never swapped in);
-- a leftover whose writer is alive (it holds the lock) is left to it.
+- a leftover whose writer is alive (it holds the lock) is left to it; one being put right is held
+  (its exclusive lock) meanwhile, so two commands do not both put it right.
 
 The leftovers have fixed names, so recovering costs two look-ups whatever else is in ``P``
 (a sweep's thousands of kept run folders); two writers of one destination take turns.

@@ -268,9 +268,13 @@ def test_a_reader_never_sees_two_runs_mixed(runs, tmp_path):
     stop, seen, errors = threading.Event(), [], []
 
     def writer():
-        for result in [new, old] * 6:
-            write_run(dest, result, cfg, figure=False)
-        stop.set()
+        try:
+            for result in [new, old] * 6:
+                write_run(dest, result, cfg, figure=False)
+        except Exception as exc:  # noqa: BLE001 (reported, not a hang of the reader)
+            errors.append(f"writer: {exc!r}")
+        finally:
+            stop.set()
 
     t = threading.Thread(target=writer)
     t.start()
@@ -305,6 +309,101 @@ def test_two_writers_of_one_folder_take_turns(runs, tmp_path):
     for t in threads:
         t.join()
     assert errors == [] and _complete(dest) and _hidden(tmp_path) == []
+
+
+def _opened(path: Path) -> int:
+    """How many descriptors of this process are open on ``path``."""
+    fds = Path("/proc/self/fd")
+    return sum(1 for fd in fds.iterdir() if os.path.realpath(fd) == str(path)) if fds.is_dir() else 0
+
+
+def test_a_reader_that_waited_through_a_swap_holds_the_folder_swapped_in(runs, tmp_path):
+    """The reader opens the old folder while a writer holds it; the writer swaps the new one in: the reader's
+    lock must then be on the new one (a writer may not replace it while it reads)."""
+    import fcntl
+
+    if not Path("/proc/self/fd").is_dir():
+        pytest.skip("needs /proc/self/fd to see the reader open the old folder")
+    cfg, old, new = runs
+    dest, staged = tmp_path / "run", tmp_path / "staged"
+    write_run(dest, old, cfg, figure=False)
+    write_run(staged, new, cfg, figure=False)
+    new_id = read_manifest(staged).write_id
+    fd = os.open(dest, os.O_RDONLY)
+    fcntl.flock(fd, fcntl.LOCK_EX)  # as a writer about to swap
+    inside, leave, seen = threading.Event(), threading.Event(), []
+
+    def reader():
+        with outputs.reading(dest):
+            seen.append(read_manifest(dest).write_id)
+            inside.set()
+            leave.wait(30)
+
+    t = threading.Thread(target=reader)
+    t.start()
+    try:
+        end = time.monotonic() + 30
+        while _opened(dest) < 2 and time.monotonic() < end:  # the reader has the old folder open
+            time.sleep(0.005)
+        assert _opened(dest) == 2
+        os.rename(dest, tmp_path / ".run.hpf-pin-old")
+        os.rename(staged, dest)
+        shutil.rmtree(tmp_path / ".run.hpf-pin-old")
+        os.close(fd)  # the swap is over
+        assert inside.wait(30) and seen == [new_id]
+        probe = os.open(dest, os.O_RDONLY)
+        try:
+            with pytest.raises(BlockingIOError):  # a writer of dest waits for the reader
+                fcntl.flock(probe, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        finally:
+            os.close(probe)
+    finally:
+        leave.set()
+        t.join()
+    assert _hidden(tmp_path) == []
+
+
+def test_a_staging_folder_put_right_before_its_writer_locked_it_is_made_again(runs, tmp_path, monkeypatch):
+    """Another command's recover() comes between the writer's mkdir of its staging folder and its lock on it."""
+    cfg, old, new = runs
+    dest = tmp_path / "run"
+    write_run(dest, old, cfg, figure=False)
+    real_mkdir, done = os.mkdir, []
+
+    def mkdir(path, *args, **kw):
+        real_mkdir(path, *args, **kw)
+        if Path(path).name == ".run.hpf-pin-new" and not done:
+            done.extend(recover(dest))
+
+    monkeypatch.setattr(os, "mkdir", mkdir)
+    write_run(dest, new, cfg, figure=False)
+    assert done == ["removed .run.hpf-pin-new"]
+    _complete(dest)
+    assert len(read_run(dest).arrays["t"]) == 100 and _hidden(tmp_path) == []
+
+
+def test_a_staging_folder_held_for_a_moment_is_still_locked_by_its_writer(runs, tmp_path, monkeypatch):
+    """Another command checks the new staging folder (holds its lock for a moment) just as the writer locks it:
+    the writer waits, and holds it while it writes."""
+    import fcntl
+
+    dest = tmp_path / "run"
+    real_mkdir, timers = os.mkdir, []
+
+    def mkdir(path, *args, **kw):
+        real_mkdir(path, *args, **kw)
+        if Path(path).name == ".run.hpf-pin-new" and not timers:
+            fd = os.open(path, os.O_RDONLY)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            timers.append(threading.Timer(0.1, os.close, (fd,)))
+            timers[0].start()
+
+    monkeypatch.setattr(os, "mkdir", mkdir)
+    with replaced_folder(dest) as stage:
+        timers[0].join()  # the other command has let go
+        (stage.path / "a.txt").write_text("a\n")
+        assert recover(dest) == [] and (stage.path / "a.txt").is_file()
+    assert sorted(os.listdir(dest)) == ["a.txt", "run.json"] and _hidden(tmp_path) == []
 
 
 # ------------------------------------------------------------------ the command line
