@@ -436,16 +436,6 @@ def _engine(args, log: Optional[Path] = None):
     return Engine(workers=args.workers, scheduler=args.scheduler, log=log)
 
 
-@contextlib.contextmanager
-def _pruned_on_failure(out: Path) -> Iterator[None]:
-    """If the block fails, the folders made in it (under ``out``) and left empty are removed again (never a file,
-    nor a folder that was there before); main() does the same for every folder a command makes."""
-    from .guards import removed_on_failure
-
-    with removed_on_failure():
-        yield
-
-
 def _study_out(args, name: str, what: str) -> Path:
     from .guards import writable_dir
 
@@ -469,7 +459,7 @@ def _cmd_sweep(args) -> int:
     engine = _engine(args, out / "dask.log")
     # the folder locked and checked (its table whole, with --resume) before the engine starts: its error is the only
     # line; a scheduler that cannot be reached is one error line, before any other
-    with _pruned_on_failure(out), sweep_folder(out, study, args.resume, args.overwrite) as folder, engine:
+    with sweep_folder(out, study, args.resume, args.overwrite) as folder, engine:
         folder.begin()
         print(f"hpf-pin: sweep {study.name}: {study.size} runs ({study.plan()}) on {engine.describe()}",
               file=sys.stderr, flush=True)
@@ -497,7 +487,7 @@ def _cmd_tune(args) -> int:
                          position_scale=args.position_scale * 1e-3, yes=args.yes)
     out = _study_out(args, tuning.name, "tune")
     engine = _engine(args, out / "dask.log")
-    with _pruned_on_failure(out), tune_folder(out, tuning, args.resume, args.overwrite) as folder, engine:
+    with tune_folder(out, tuning, args.resume, args.overwrite) as folder, engine:
         folder.begin()
         print(f"hpf-pin: tune {tuning.name}: {tuning.trials} trials of {tuning.describe()} on {engine.describe()}",
               file=sys.stderr, flush=True)

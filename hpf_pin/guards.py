@@ -122,9 +122,7 @@ def writable_dir(path: str | Path, field: str) -> Path:
     missing = _missing(path)
     try:
         path.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix=".hpf-pin-probe-", dir=path)
-        os.close(fd)
-        os.unlink(probe)
+        probe_write(path)
     except OSError as exc:
         raise ConfigError(f"{field}: {str(path)!r}: cannot write there ({_reason(exc)}); give a folder you can "
                           "write to") from None
@@ -181,6 +179,13 @@ def _remove_empty(folders: Sequence[Path]) -> None:
         for folder, _, _ in sorted(os.walk(top), key=lambda w: -len(w[0])):
             with contextlib.suppress(OSError):
                 os.rmdir(folder)  # only an empty folder goes
+
+
+def probe_write(folder: Path) -> None:
+    """OSError unless a file can be made in ``folder`` (a probe file, removed again)."""
+    fd, probe = tempfile.mkstemp(prefix=".hpf-pin-probe-", dir=folder)
+    os.close(fd)
+    os.unlink(probe)
 
 
 def writable_file(path: str | Path, field: str) -> Path:

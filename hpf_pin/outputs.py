@@ -46,7 +46,6 @@ import os
 import platform
 import re
 import shutil
-import tempfile
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -54,6 +53,7 @@ from pathlib import Path
 from typing import BinaryIO, Callable, Iterator, Optional
 
 from .errors import ClusterError, ConfigError
+from .guards import probe_write
 
 try:
     import fcntl
@@ -479,9 +479,7 @@ def _writable(path: Path, field: str, shown: str) -> None:
     if not top.is_dir():
         raise ConfigError(f"{field}: {shown!r}: cannot write there ({str(top)!r} is not a folder)")
     try:
-        fd, probe = tempfile.mkstemp(prefix=".hpf-pin-probe-", dir=top)
-        os.close(fd)
-        os.unlink(probe)
+        probe_write(top)
     except OSError as exc:
         raise ConfigError(f"{field}: {shown!r}: cannot write there ({exc.strerror or exc}); give a folder you can "
                           "write to") from None
