@@ -1,0 +1,256 @@
+"""The actual arm integrated by MuJoCo, behind the native plant's interface (:class:`hpf_pin.plant.Plant`).
+
+Eq. (1) in MuJoCo's terms (:mod:`.mujoco_model` builds the arm):
+
+- the torque tau [N m] is an applied generalised force (``qfrc_applied``), held over the control period,
+  no actuator; the disturbance tau_d(t) is subtracted from it, once per physics step: with RK4 as its
+  Simpson average over the step, (tau_d(t) + 4 tau_d(t + h/2) + tau_d(t + h)) / 6, what RK4 integrates of
+  a force that depends on time alone; with semi-implicit Euler at the step's start, as the native plant;
+- viscous friction is the joints' damping (MuJoCo evaluates it at every RK4 stage, as the native plant);
+  Coulomb friction is MuJoCo's friction loss, a soft constraint: while a joint moves it brakes with the
+  same level, at rest it holds the joint up to that level where the native sign(v) law switches sides;
+- the physics step is h = dt / substeps, with MuJoCo's RK4 (``integrator: rk4``, the default) or its
+  Euler integrator (``semi_implicit``: MuJoCo's Euler updates the velocity first, like the native one,
+  and integrates the damping implicitly);
+- MuJoCo's automatic reset on a non-finite acceleration is off: a diverging run stays non-finite and the
+  loop's divergence guard reports it, as with the native plant.
+
+Without a contact (this module's plant is in free space) ``measure`` reports F_e = 0; the task coordinates
+X, J of :meth:`MujocoPlant.measured_kinematics` come from the actual arm's Pinocchio model at the measured
+q, as the native plant's do (MuJoCo's tool site agrees with them to round-off).
+"""
+
+from __future__ import annotations
+
+from typing import Literal, Optional
+
+import numpy as np
+import pinocchio as pin
+
+from .. import joint_limits as jl
+from ..errors import ConfigError, DimensionError
+from ..robot import RobotModel
+from ..text import plural
+from ..trajectories import VectorTrajectory
+from .engines import require_mujoco
+from .mujoco_model import MujocoArm
+
+__all__ = ["MujocoPlant", "INTEGRATORS"]
+
+INTEGRATORS = ("rk4", "semi_implicit")  # the native plant's names; MuJoCo's RK4 and Euler
+
+
+class MujocoPlant:
+    """State (q (nq,), v [rad/s] (n,)) of the actual arm in MuJoCo, with :class:`~hpf_pin.plant.Plant`'s
+    interface: ``reset``, ``step(tau, dt)``, ``measure``, ``measured_kinematics``, ``forget_measurement``,
+    ``true_velocity``; ``q``, ``v`` and ``t`` may be set, and ``viscous``, ``coulomb``, ``disturbance``,
+    ``substeps``, ``integrator``, ``joint_limits`` and ``env`` reassigned at any time.
+
+    ``arm`` is the compiled model of ``robot``'s arm (:func:`~hpf_pin.plants.mujoco_model.build_arm`); the
+    plant owns it from here on (it writes the damping, friction loss, limits and options into it).
+    """
+
+    def __init__(self, robot: RobotModel, arm: MujocoArm, env, q0: np.ndarray, v0: np.ndarray,
+                 viscous: Optional[np.ndarray] = None, coulomb: Optional[np.ndarray] = None,
+                 disturbance: Optional[VectorTrajectory] = None, substeps: int = 2,
+                 integrator: Literal["rk4", "semi_implicit"] = "rk4", joint_limits: bool = True):
+        self._mj = mujoco = require_mujoco()
+        self.robot, self.arm = robot, arm
+        self._model = arm.model
+        self._data = mujoco.MjData(self._model)
+        self._pdata = robot.model.createData()  # the plant's own Pinocchio data, for X and J
+        self._dofs = arm.dofs
+        self._model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+        self._measured = None
+        self.env = env
+        self.viscous = np.zeros(robot.n) if viscous is None else viscous
+        self.coulomb = np.zeros(robot.n) if coulomb is None else coulomb
+        self.disturbance = disturbance
+        self.substeps = substeps
+        self.integrator = integrator
+        self.joint_limits = joint_limits
+        self.q0 = np.asarray(q0, float).copy()
+        self.v0 = np.asarray(v0, float).copy()
+        self.reset()
+
+    def reset(self) -> None:
+        self._mj.mj_resetData(self._model, self._data)
+        self.q, self.v = self.q0, self.v0
+        self.t = 0.0
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        del state["_mj"]  # the module: imported again by the copy
+        return state
+
+    def __setstate__(self, state) -> None:
+        self.__dict__.update(state)
+        self._mj = require_mujoco()
+
+    # ----------------------------------------------------------- the state
+    @property
+    def q(self) -> np.ndarray:
+        """The configuration (nq,) (a fresh array; assign to set it)."""
+        return self.arm.configuration(self._data)
+
+    @q.setter
+    def q(self, value) -> None:
+        value = np.asarray(value, dtype=float)
+        if value.shape != (self.robot.nq,):
+            raise DimensionError(f"plant.q: expected {plural(self.robot.nq, 'coordinate')}, got shape {value.shape}")
+        self._data.qpos[self.arm.qpos] = self.robot.chart(value)
+        self._moved()
+
+    @property
+    def v(self) -> np.ndarray:
+        """The joint velocities (n,) [rad/s or m/s] (a fresh array; assign to set them)."""
+        return self.arm.velocity(self._data)
+
+    @v.setter
+    def v(self, value) -> None:
+        value = np.asarray(value, dtype=float)
+        if value.shape != (self.robot.n,):
+            raise DimensionError(f"plant.v: expected {plural(self.robot.n, 'joint velocity', 'joint velocities')}, "
+                                 f"got shape {value.shape}")
+        self._data.qvel[self._dofs] = value
+        self._moved()
+
+    @property
+    def t(self) -> float:
+        """The plant's time [s]."""
+        return float(self._data.time)
+
+    @t.setter
+    def t(self, value: float) -> None:
+        self._data.time = float(value)
+
+    def _moved(self) -> None:
+        """The state was set by hand: no measurement, and no warm start from another state's solution."""
+        self._measured = None
+        self._data.qacc_warmstart[:] = 0.0
+
+    # ---------------------------------------------------- the plant's data
+    @property
+    def viscous(self) -> np.ndarray:
+        """Viscous friction coefficients (n,) [N m s/rad]: the joints' damping."""
+        return self._model.dof_damping[self._dofs].copy()
+
+    @viscous.setter
+    def viscous(self, value) -> None:
+        self._model.dof_damping[self._dofs] = np.broadcast_to(np.asarray(value, float), (self.robot.n,))
+
+    @property
+    def coulomb(self) -> np.ndarray:
+        """Coulomb friction levels (n,) [N m]: the joints' friction loss."""
+        return self._model.dof_frictionloss[self._dofs].copy()
+
+    @coulomb.setter
+    def coulomb(self, value) -> None:
+        self._model.dof_frictionloss[self._dofs] = np.broadcast_to(np.asarray(value, float), (self.robot.n,))
+
+    @property
+    def disturbance(self) -> Optional[VectorTrajectory]:
+        """tau_d(t) [N m] (n,), or None."""
+        return self._disturbance
+
+    @disturbance.setter
+    def disturbance(self, value: Optional[VectorTrajectory]) -> None:
+        self._disturbance = value
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return self._substeps
+
+    @substeps.setter
+    def substeps(self, value: int) -> None:
+        self._substeps = int(value)
+        self._h = None  # the physics step is set by the next step, from its dt
+
+    @property
+    def integrator(self) -> str:
+        """"rk4" (MuJoCo's RK4) or "semi_implicit" (MuJoCo's Euler)."""
+        return self._integrator
+
+    @integrator.setter
+    def integrator(self, value: str) -> None:
+        if value not in INTEGRATORS:
+            raise ConfigError(f"plant.integrator: {value!r} is not one of {list(INTEGRATORS)}")
+        self._integrator = value
+        kinds = self._mj.mjtIntegrator
+        self._model.opt.integrator = kinds.mjINT_RK4 if value == "rk4" else kinds.mjINT_EULER
+
+    @property
+    def joint_limits(self) -> bool:
+        """Whether the URDF's position limits stop the arm (MuJoCo's limit constraint; :mod:`.mujoco_model`)."""
+        return self._limits_on
+
+    @joint_limits.setter
+    def joint_limits(self, value: bool) -> None:
+        self._limits_on = bool(value)
+        joints = self._model.dof_jntid[self._dofs]
+        self._model.jnt_limited[joints] = self.robot.position_limited & self._limits_on
+
+    @property
+    def env(self):
+        """The contact environment (this plant is in free space: F_e = 0)."""
+        return self._env
+
+    @env.setter
+    def env(self, value) -> None:
+        self._env = value
+        self._zero_force = np.zeros(int(getattr(value, "m", self.robot.m)))
+        self._measured = None
+
+    # ------------------------------------------------------------ physics
+    def _set_step(self, h: float) -> None:
+        """The physics step h [s], and the joint limits' time constant that follows it."""
+        self._model.opt.timestep = h
+        joints = self._model.dof_jntid[self._dofs]
+        self._model.jnt_solref[joints, 0] = h / jl.OMEGA_H
+        self._h = h
+
+    def tau_d(self, t: float) -> np.ndarray:
+        """External disturbance tau_d(t) [N m] (0.0 without one)."""
+        return 0.0 if self._disturbance is None else self._disturbance.value(t)
+
+    def step(self, tau: np.ndarray, dt: float) -> None:
+        """Hold tau [N m] for dt [s]: ``substeps`` physics steps of h = dt / substeps."""
+        S = self._substeps
+        h = dt / S
+        if h != self._h:
+            self._set_step(h)
+        tau = np.broadcast_to(np.asarray(tau, dtype=float), (self.robot.n,))
+        model, data, dofs, mj_step = self._model, self._data, self._dofs, self._mj.mj_step
+        self._measured = None
+        if self._disturbance is None:
+            data.qfrc_applied[dofs] = tau
+            mj_step(model, data, nstep=S)
+            return
+        f, rk4 = self._disturbance.value, self._integrator == "rk4"
+        for _ in range(S):
+            t = data.time
+            data.qfrc_applied[dofs] = tau - ((f(t) + 4.0 * f(t + 0.5 * h) + f(t + h)) / 6.0 if rk4 else f(t))
+            mj_step(model, data)
+
+    # -------------------------------------------------------- measurements
+    def measure(self) -> tuple[np.ndarray, np.ndarray]:
+        """What leaves the plant: (q (nq,), F_e [N] (m,)), fresh arrays the caller may keep."""
+        q = self.q
+        self._measured = q
+        return q.copy(), self._zero_force.copy()
+
+    def measured_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
+        """(X [m], J (m, n)) of the actual arm at the q of the latest ``measure`` (fresh arrays; call it before
+        ``step``): the true task coordinates, for the log and the sensors."""
+        q = self.q if self._measured is None else self._measured
+        pin.computeJointJacobians(self.robot.model, self._pdata, q)
+        X, J = self.robot.task_from(self._pdata)
+        return np.array(X, dtype=float), np.array(J, dtype=float)
+
+    def forget_measurement(self) -> None:
+        """Drop what ``measure`` kept (after q or v was set by hand)."""
+        self._measured = None
+
+    def true_velocity(self) -> np.ndarray:
+        return self.v
