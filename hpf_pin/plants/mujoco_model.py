@@ -175,11 +175,13 @@ class MujocoArm:
     site: int
 
     @classmethod
-    def of(cls, model, robot: RobotModel, source: str = "URDF") -> "MujocoArm":
-        """The map of a compiled ``model`` (from :func:`arm_spec`) to ``robot``'s joints."""
+    def of(cls, model, robot: RobotModel, source: str = "URDF", extra_dofs: int = 0) -> "MujocoArm":
+        """The map of a compiled ``model`` (from :func:`arm_spec`, with ``extra_dofs`` DOFs of the environment
+        added) to ``robot``'s joints."""
         mujoco = require_mujoco()
-        if model.nv != robot.n:
-            raise ModelError(f"{source}: MuJoCo's model has {model.nv} DOFs, the robot {robot.n}")
+        if model.nv != robot.n + extra_dofs:
+            raise ModelError(f"{source}: MuJoCo's model has {model.nv} DOFs, the robot {robot.n}"
+                             + (f" and its environment {extra_dofs}" if extra_dofs else ""))
         ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) for name in robot.joint_names]
         dofs = np.array([model.jnt_dofadr[i] for i in ids], dtype=int)
         qpos = np.array([model.jnt_qposadr[i] for i in ids], dtype=int)

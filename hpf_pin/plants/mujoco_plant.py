@@ -15,9 +15,12 @@ Eq. (1) in MuJoCo's terms (:mod:`.mujoco_model` builds the arm):
 - MuJoCo's automatic reset on a non-finite acceleration is off: a diverging run stays non-finite and the
   loop's divergence guard reports it, as with the native plant.
 
-Without a contact (this module's plant is in free space) ``measure`` reports F_e = 0; the task coordinates
-X, J of :meth:`MujocoPlant.measured_kinematics` come from the actual arm's Pinocchio model at the measured
-q, as the native plant's do (MuJoCo's tool site agrees with them to round-off).
+With a surface (:mod:`.mujoco_contact`) ``measure`` computes MuJoCo's forward dynamics at the current
+state and reports the solver's contact force; in free space (no surface, or an environment without one
+assigned, as the stability check does) F_e = 0. The plate's state follows the tool whenever q or v is set
+by hand (:meth:`.SurfaceContact.follow`), so that the plant's state is (q, v) alone for whoever sets it.
+The task coordinates X, J of :meth:`MujocoPlant.measured_kinematics` come from the actual arm's Pinocchio
+model at the measured q, as the native plant's do (MuJoCo's tool site agrees with them to round-off).
 """
 
 from __future__ import annotations
@@ -28,14 +31,18 @@ import numpy as np
 import pinocchio as pin
 
 from .. import joint_limits as jl
+from ..environment import ContactEnvironment
 from ..errors import ConfigError, DimensionError
 from ..robot import RobotModel
 from ..text import plural
 from ..trajectories import VectorTrajectory
 from .engines import require_mujoco
-from .mujoco_model import MujocoArm
+from .mujoco_contact import SurfaceContact, add_compliant_surface, auto_plate_mass, plane_of
+from .mujoco_model import MujocoArm, arm_spec, compile_spec
 
-__all__ = ["MujocoPlant", "INTEGRATORS"]
+__all__ = ["MujocoPlant", "INTEGRATORS", "build_mujoco_plant"]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 INTEGRATORS = ("rk4", "semi_implicit")  # the native plant's names; MuJoCo's RK4 and Euler
 
@@ -46,16 +53,20 @@ class MujocoPlant:
     ``true_velocity``; ``q``, ``v`` and ``t`` may be set, and ``viscous``, ``coulomb``, ``disturbance``,
     ``substeps``, ``integrator``, ``joint_limits`` and ``env`` reassigned at any time.
 
-    ``arm`` is the compiled model of ``robot``'s arm (:func:`~hpf_pin.plants.mujoco_model.build_arm`); the
-    plant owns it from here on (it writes the damping, friction loss, limits and options into it).
+    ``arm`` is the compiled model of ``robot``'s arm (:func:`~hpf_pin.plants.mujoco_model.build_arm`, or
+    :func:`build_mujoco_plant` with a surface); the plant owns it from here on (it writes the damping,
+    friction loss, limits and options into it). ``contact`` reads the surface of ``env`` built into the
+    model (None: free space).
     """
 
     def __init__(self, robot: RobotModel, arm: MujocoArm, env, q0: np.ndarray, v0: np.ndarray,
                  viscous: Optional[np.ndarray] = None, coulomb: Optional[np.ndarray] = None,
                  disturbance: Optional[VectorTrajectory] = None, substeps: int = 2,
-                 integrator: Literal["rk4", "semi_implicit"] = "rk4", joint_limits: bool = True):
+                 integrator: Literal["rk4", "semi_implicit"] = "rk4", joint_limits: bool = True,
+                 contact: Optional[SurfaceContact] = None):
         self._mj = mujoco = require_mujoco()
-        self.robot, self.arm = robot, arm
+        self.robot, self.arm, self.contact = robot, arm, contact
+        self._surface = env if contact is not None else None  # the environment built into the model
         self._model = arm.model
         self._data = mujoco.MjData(self._model)
         self._pdata = robot.model.createData()  # the plant's own Pinocchio data, for X and J
@@ -125,9 +136,17 @@ class MujocoPlant:
         self._data.time = float(value)
 
     def _moved(self) -> None:
-        """The state was set by hand: no measurement, and no warm start from another state's solution."""
+        """The state was set by hand: no measurement, no warm start from another state's solution, and the
+        plate where the tool leaves it."""
         self._measured = None
-        self._data.qacc_warmstart[:] = 0.0
+        data = self._data
+        data.qacc_warmstart[:] = 0.0
+        if self.contact is not None:
+            q = self.arm.configuration(data)
+            pin.computeJointJacobians(self.robot.model, self._pdata, q)
+            X = pin.updateFramePlacement(self.robot.model, self._pdata, self.robot.ee_frame_id).translation
+            J = pin.getFrameJacobian(self.robot.model, self._pdata, self.robot.ee_frame_id, _LWA)
+            self.contact.follow(data, X, J[:3].reshape(3, -1) @ self.arm.velocity(data))
 
     # ---------------------------------------------------- the plant's data
     @property
@@ -193,12 +212,23 @@ class MujocoPlant:
 
     @property
     def env(self):
-        """The contact environment (this plant is in free space: F_e = 0)."""
+        """The contact environment: with a surface, the one built into the model (it touches the tool) or any
+        other without a stiffness (free space: MuJoCo's contacts are off); without one, any (free space)."""
         return self._env
 
     @env.setter
     def env(self, value) -> None:
+        if self.contact is not None and isinstance(value, ContactEnvironment) and not _same_surface(value,
+                                                                                                  self._surface):
+            raise ConfigError("environment: the MuJoCo plant's surface is part of its model; build a new plant "
+                              "for another one")
         self._env = value
+        self._touching = self.contact is not None and value is not None and _same_surface(value, self._surface)
+        flag = self._mj.mjtDisableBit.mjDSBL_CONTACT
+        if self._touching:
+            self._model.opt.disableflags &= ~int(flag)
+        else:
+            self._model.opt.disableflags |= int(flag)
         self._zero_force = np.zeros(int(getattr(value, "m", self.robot.m)))
         self._measured = None
 
@@ -208,6 +238,8 @@ class MujocoPlant:
         self._model.opt.timestep = h
         joints = self._model.dof_jntid[self._dofs]
         self._model.jnt_solref[joints, 0] = h / jl.OMEGA_H
+        if self.contact is not None:
+            self.contact.set_step(self._model, h)
         self._h = h
 
     def tau_d(self, t: float) -> np.ndarray:
@@ -238,7 +270,10 @@ class MujocoPlant:
         """What leaves the plant: (q (nq,), F_e [N] (m,)), fresh arrays the caller may keep."""
         q = self.q
         self._measured = q
-        return q.copy(), self._zero_force.copy()
+        if not self._touching:
+            return q.copy(), self._zero_force.copy()
+        self._mj.mj_forward(self._model, self._data)
+        return q.copy(), self.contact.task_force(self._model, self._data)
 
     def measured_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
         """(X [m], J (m, n)) of the actual arm at the q of the latest ``measure`` (fresh arrays; call it before
@@ -254,3 +289,38 @@ class MujocoPlant:
 
     def true_velocity(self) -> np.ndarray:
         return self.v
+
+
+def _same_surface(env, surface) -> bool:
+    """Whether two environments are the same spring (stiffness, rest position, damping, side)."""
+    if not isinstance(env, ContactEnvironment) or not isinstance(surface, ContactEnvironment):
+        return False
+    if env is surface:
+        return True
+    D1, D2 = env.D_e, surface.D_e
+    return (env.unilateral == surface.unilateral and np.array_equal(env.K_e, surface.K_e)
+            and np.array_equal(env.X_e, surface.X_e) and (D1 is None) == (D2 is None)
+            and (D1 is None or np.array_equal(D1, D2)))
+
+
+def build_mujoco_plant(xml: str, robot: RobotModel, env: ContactEnvironment, q0: np.ndarray, v0: np.ndarray,
+                       locked: Optional[dict] = None, *, source: str = "URDF", contact: str = "compliant",
+                       tool_radius: float = 0.005, plate_mass: Optional[float] = None, dt: float = 1e-3,
+                       substeps: int = 2, joint_limits: bool = True, **kw) -> MujocoPlant:
+    """The MuJoCo plant of ``robot`` (built from the URDF text ``xml``) touching the plane ``env`` through a
+    tool sphere of ``tool_radius`` [m]. ``contact``: "compliant" (the plate of ``plate_mass`` [kg], by default
+    :func:`~.mujoco_contact.auto_plate_mass`, on the environment's spring) or "none" (free space). ``kw`` go
+    to :class:`MujocoPlant` (friction, disturbance, integrator)."""
+    h = float(dt) / int(substeps)
+    spec = arm_spec(xml, robot, locked, source=source, joint_limits=joint_limits, timestep=h)
+    plane = None
+    if contact == "compliant":
+        plane = plane_of(env, robot, q0)
+        mass = auto_plate_mass(plane, h) if plate_mass is None else float(plate_mass)
+        add_compliant_surface(spec, plane, tool_radius, mass, h)
+    elif contact != "none":
+        raise ConfigError(f"plant.contact: {contact!r} is not one of ['compliant', 'none']")
+    model = compile_spec(spec, source)
+    arm = MujocoArm.of(model, robot, source, extra_dofs=0 if plane is None else 1)
+    surface = None if plane is None else SurfaceContact(model, robot, plane, tool_radius)
+    return MujocoPlant(robot, arm, env, q0, v0, substeps=substeps, joint_limits=joint_limits, contact=surface, **kw)

@@ -1,0 +1,186 @@
+"""The MuJoCo plant's compliant surface (hpf_pin.plants.mujoco_contact) against the native plant's spring.
+
+A plate on the environment's spring, touched through a small frictionless tool sphere: contact starts
+where the native plane is, a steady press gives the native depth and force, and the closed-loop presets
+give the native plant's metrics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hpf_pin.config import load_config
+from hpf_pin.environment import ContactEnvironment
+from hpf_pin.errors import ConfigError
+from hpf_pin.metrics import compute_metrics
+from hpf_pin.robot import RobotModel
+from hpf_pin.scenario import build_scenario
+
+from .conftest import CONFIGS
+
+pytest.importorskip("mujoco")
+
+from hpf_pin.plants.mujoco_contact import PLATE_OMEGA_H, auto_plate_mass, plane_of  # noqa: E402
+from hpf_pin.plants.mujoco_plant import build_mujoco_plant  # noqa: E402
+
+DT = 1e-3
+
+
+def _scenario(name: str):
+    cfg = load_config(CONFIGS / f"{name}.yaml")
+    return cfg, build_scenario(cfg)
+
+
+def _mujoco(cfg, sim, robot=None, env=None, **kw):
+    """The MuJoCo plant of a scenario's native plant (same arm, terms, surface)."""
+    native = sim.plant
+    robot = native.robot if robot is None else robot
+    pc = cfg.plant
+    terms = dict(viscous=native.viscous.copy(), coulomb=native.coulomb.copy(), disturbance=native.disturbance,
+                 integrator=pc.integrator)
+    terms.update(kw)
+    return build_mujoco_plant(cfg.urdf_path().read_text(), robot, sim.env if env is None else env, native.q0,
+                              native.v0, dict(cfg.robot.locked), dt=sim.dt, substeps=pc.substeps,
+                              joint_limits=pc.joint_limits, **terms)
+
+
+def _at_depth(robot: RobotModel, q0: np.ndarray, normal: np.ndarray, point: np.ndarray, depth: float):
+    """A configuration near q0 with the tool at ``depth`` [m] beyond the plane (Newton steps along J^+ n)."""
+    q = q0.copy()
+    for _ in range(20):
+        X = robot.ee_position(q)
+        J = robot.jacobian(q)
+        error = depth - float(normal @ (X - point))
+        q = robot.integrate(q, np.linalg.pinv(J) @ (error * normal))
+    return q
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    cfg, sim = _scenario("ur5_table")
+    return cfg, sim, _mujoco(cfg, sim)
+
+
+def test_contact_starts_where_the_native_plane_is_and_pushes_as_its_spring(ur5):
+    """The tool set 1 mm short of the plane, then 1 and 2 mm beyond it (the plate follows it, as when q is
+    set by hand): no force, then the native plant's k depth within 1 %."""
+    _, sim, mj = ur5
+    native, env = sim.plant, sim.env
+    normal, k = env.U_s[:, 0], float(env.U_s[:, 0] @ env.K_e @ env.U_s[:, 0])
+    for depth in (-1e-3, 1e-3, 2e-3):
+        q = _at_depth(native.robot, native.q0, normal, env.X_e, depth)
+        for plant in (native, mj):
+            plant.q, plant.v = q, np.zeros(native.robot.n)
+            plant.forget_measurement()
+        F_native, F_mj = native.measure()[1], mj.measure()[1]
+        assert float(normal @ F_native) == pytest.approx(max(k * depth, 0.0), rel=1e-6, abs=1e-9)
+        if depth < 0:
+            assert np.array_equal(F_mj, np.zeros(3))
+        else:
+            assert np.linalg.norm(F_mj - F_native) < 0.01 * k * depth, (depth, F_mj, F_native)
+    native.reset()
+    mj.reset()
+
+
+def test_a_steady_press_reaches_the_native_depth_and_force(ur5):
+    """Gravity compensation plus J^T (30 N along the normal), joints damped: after 1.5 s both plants press
+    30 N, at depths 3 mm within 1 um of each other (the near-rigid contact's penetration)."""
+    cfg, sim, _ = ur5
+    native = sim.plant
+    env, n = sim.env, native.robot.n
+    normal = env.U_s[:, 0]
+    mj = _mujoco(cfg, sim, viscous=np.full(n, 20.0), disturbance=None)
+    saved = native.viscous.copy(), native.disturbance
+    native.viscous, native.disturbance = np.full(n, 20.0), None
+    try:
+        depths = []
+        for plant in (native, mj):
+            plant.reset()
+            for _ in range(1500):
+                plant.measure()
+                _, J = plant.measured_kinematics()
+                plant.step(native.robot.gravity(plant.q) + J.T @ (30.0 * normal), DT)
+            _, F = plant.measure()
+            X, _ = plant.measured_kinematics()
+            assert float(normal @ F) == pytest.approx(30.0, rel=1e-4)
+            depths.append(float(normal @ (X - env.X_e)))
+        assert depths[0] == pytest.approx(3e-3, rel=1e-4)
+        assert abs(depths[1] - depths[0]) < 1e-6
+    finally:
+        native.viscous, native.disturbance = saved
+        native.reset()
+
+
+def test_free_space_environment_switches_the_contact_off_and_back(ur5):
+    _, sim, mj = ur5
+    robot, env = mj.robot, sim.env
+    q = _at_depth(robot, mj.q0, env.U_s[:, 0], env.X_e, 2e-3)
+    mj.q = q
+    assert np.linalg.norm(mj.measure()[1]) > 10.0
+
+    class NoContact:  # what the stability check assigns: an environment without a surface
+        m, D_e = 3, None
+
+    mj.env = NoContact()
+    mj.q = q
+    assert np.array_equal(mj.measure()[1], np.zeros(3))
+    mj.env = env
+    mj.q = q
+    assert np.linalg.norm(mj.measure()[1]) > 10.0
+    other = ContactEnvironment.plane(env.X_e + 0.1, env.U_s[:, 0], 1e4)
+    with pytest.raises(ConfigError, match="the MuJoCo plant's surface is part of its model"):
+        mj.env = other
+    mj.reset()
+
+
+def test_a_stiffness_matrix_or_a_surface_that_pulls_is_refused(ur5):
+    _, sim, mj = ur5
+    robot, q0 = mj.robot, mj.q0
+    matrix = ContactEnvironment(np.diag([1e4, 1e4, 0.0]), sim.env.X_e)
+    with pytest.raises(ConfigError) as info:
+        plane_of(matrix, robot, q0)
+    assert "\n" not in str(info.value) and "needs a plane (environment.type: plane)" in str(info.value)
+    pulling = ContactEnvironment.plane(sim.env.X_e, sim.env.U_s[:, 0], 1e4, unilateral=False)
+    with pytest.raises(ConfigError, match="environment.unilateral: false: a MuJoCo contact only pushes"):
+        plane_of(pulling, robot, q0)
+
+
+def test_the_plate_mass_follows_the_spring_and_the_step():
+    cfg, sim = _scenario("ur5_table")
+    plane = plane_of(sim.env, sim.plant.robot, sim.plant.q0)
+    h = sim.dt / cfg.plant.substeps
+    m = auto_plate_mass(plane, h)
+    assert plane.stiffness == pytest.approx(1e4) and np.allclose(plane.normal, [0, 0, -1])
+    assert np.sqrt(plane.stiffness / m) * h == pytest.approx(PLATE_OMEGA_H)  # 1.1 g at 1e4 N/m and 0.5 ms
+    assert 1.0e-3 < m < 1.2e-3  # [kg]
+
+
+def test_a_pose_task_reports_the_force_in_its_position_rows():
+    cfg, sim = _scenario("ur5_table")
+    pose = RobotModel.from_urdf(cfg.urdf_path(), "tool0", task="pose")
+    env6 = ContactEnvironment.plane(sim.env.X_e, sim.env.U_s[:, 0], 1e4, m=6)
+    mj = _mujoco(cfg, sim, robot=pose, env=env6)
+    q = _at_depth(sim.plant.robot, mj.q0, sim.env.U_s[:, 0], sim.env.X_e, 2e-3)
+    mj.q = q
+    F = mj.measure()[1]
+    assert F.shape == (6,) and np.array_equal(F[3:], np.zeros(3))
+    assert F[2] == pytest.approx(-20.0, rel=0.01)  # 20 N along the downward normal
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper_two_link", "ur5_table", "panda_wall"])
+def test_closed_loop_presets_on_the_compliant_plate_match_the_native_plant(name):
+    """The whole 10 s preset on either plant: RMS force and position errors within 5 % of the native plant's,
+    the contact-force traces within an RMS of 5 % of max |F_d|."""
+    cfg, sim = _scenario(name)
+    native = sim.run()
+    sim.plant = _mujoco(cfg, sim)
+    mujoco_run = sim.run()
+    a, b = compute_metrics(native), compute_metrics(mujoco_run)
+    assert mujoco_run.diverged is None
+    for key in ("rms_force_error", "rms_position_error"):
+        assert abs(b[key] - a[key]) <= 0.05 * a[key], (key, a[key], b[key])
+    F_d = np.max(np.abs(native.arrays["F_d"]))
+    trace = np.sqrt(np.mean(np.sum((native.arrays["F_e"] - mujoco_run.arrays["F_e"]) ** 2, axis=1)))
+    assert trace <= 0.05 * F_d
