@@ -244,6 +244,11 @@ class PlantConfig(Strict):
     substeps: Count = Field(2, ge=1, le=MAX_SUBSTEPS)  # integration steps per control period
     integrator: Literal["rk4", "semi_implicit"] = "rk4"
     joint_limits: Flag = True  # the URDF's position limits stop the arm (docs/plant.md)
+    engine: Literal["native", "mujoco"] = "native"  # what integrates the arm (docs/plants.md)
+    # plant.engine: mujoco only (absent: the defaults of hpf_pin.plants.build, docs/plants.md)
+    contact: Optional[Literal["compliant"]] = None  # the surface: a plate on the environment's spring
+    tool_radius: Optional[Num] = Field(None, gt=0)  # [m] the tool sphere that touches the surface
+    plate_mass: Optional[Num] = Field(None, gt=0)  # [kg] the plate's; absent: the lightest RK4 integrates well
 
     @model_validator(mode="before")
     @classmethod
@@ -251,6 +256,14 @@ class PlantConfig(Strict):
         if isinstance(d, dict) and "disturbance" in d:
             d = {**d, "disturbance": _constant_shorthand(d["disturbance"])}
         return d
+
+    @model_validator(mode="after")
+    def _engine_fields(self):
+        given = [k for k in ("contact", "tool_radius", "plate_mass") if getattr(self, k) is not None]
+        if self.engine == "native" and given:
+            raise ValueError(f"{given[0]}: applies with engine: mujoco (the native plant's contact is the "
+                             "environment's spring itself)")
+        return self
 
 
 class TaskConfig(Strict):

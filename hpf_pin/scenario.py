@@ -27,6 +27,7 @@ from .methods import build_controller, build_observer
 from .observers import ObserverContext
 from .perturbation import perturb_urdf
 from .plant import Plant
+from .plants.build import engine_plant
 from .robot import RobotModel
 from .schema import as_vector
 from .sensors.layer import SensorLayer
@@ -166,6 +167,7 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
                   coulomb=as_vector(pc.coulomb, n, "plant.coulomb"),
                   disturbance=disturbance, substeps=pc.substeps, integrator=pc.integrator,
                   joint_limits=pc.joint_limits)
+    plant = engine_plant(cfg, plant)  # plant.engine: mujoco: the same arm and terms in MuJoCo
     dt = float(cfg.simulation.dt)
     tc = cfg.task
     posture = (VectorTrajectory([Constant(x) for x in theta0]) if tc.posture is None

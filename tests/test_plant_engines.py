@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+import numpy as np
 import pytest
 
 from hpf_pin.errors import ConfigError
@@ -39,3 +40,76 @@ def test_the_installed_mujoco_has_the_api_the_plant_uses():
     model = spec.compile()
     data = mujoco.MjData(model)
     assert hasattr(data, "M") and callable(mujoco.mj_fullM)
+
+
+# ------------------------------------------------------------------ plant.engine in a config
+from hpf_pin.cli import main  # noqa: E402
+from hpf_pin.config import load_config  # noqa: E402
+from hpf_pin.plant import Plant  # noqa: E402
+from hpf_pin.scenario import build_scenario  # noqa: E402
+from hpf_pin.study.spec import run_id  # noqa: E402
+
+from .conftest import CONFIGS  # noqa: E402
+from .test_bad_input import FLAGS, LEAKS, write_config  # noqa: E402
+
+
+def _one_error_line(status: int, capfd) -> str:
+    err = capfd.readouterr().err
+    assert status == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hpf-pin: error: "), err
+    assert not any(leak in err for leak in LEAKS), err
+    return lines[0]
+
+
+def test_native_is_the_default_and_builds_the_native_plant_itself(paper_cfg):
+    assert paper_cfg.plant.engine == "native" and paper_cfg.plant.contact is None
+    assert type(build_scenario(paper_cfg).plant) is Plant
+
+
+def test_a_native_config_keeps_the_run_id_it_had_before_the_engines(paper_cfg):
+    assert run_id(paper_cfg) == "b7874a44dd36a346"  # paper_two_link's id before plant.engine existed
+    mujoco = paper_cfg.model_copy(update={"plant": paper_cfg.plant.model_copy(update={"engine": "mujoco"})})
+    assert run_id(mujoco) != run_id(paper_cfg)
+
+
+def test_mujoco_fields_without_the_mujoco_engine_are_one_line(tmp_path, capfd):
+    cfg = write_config(tmp_path, {"plant.plate_mass": 0.01})
+    line = _one_error_line(main(["run", cfg, *FLAGS, "--out", str(tmp_path / "o")]), capfd)
+    assert line.endswith("plant.plate_mass: applies with engine: mujoco (the native plant's contact is the "
+                         "environment's spring itself)")
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_mujoco_engine_without_mujoco_installed_is_one_line_saying_what_to_install(tmp_path, capfd, monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)
+    cfg = write_config(tmp_path, {"plant.engine": "mujoco"})
+    line = _one_error_line(main(["run", cfg, *FLAGS, "--out", str(tmp_path / "o")]), capfd)
+    assert line == ("hpf-pin: error: plant.engine: mujoco needs the mujoco package (>= 4.1, < 5), which is not "
+                    "installed: pip install 'hpf_pin[mujoco]' (scripts/setup.sh installs it)")
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_mujoco_engine_refuses_a_stiffness_matrix_in_one_line(tmp_path, capfd):
+    pytest.importorskip("mujoco")
+    env = {"type": "stiffness", "K_e": [[2000.0, 0.0], [0.0, 0.0]], "X_e": [1.0, 0.0]}
+    cfg = write_config(tmp_path, {"plant.engine": "mujoco", "environment": env})
+    line = _one_error_line(main(["run", cfg, *FLAGS, "--out", str(tmp_path / "o")]), capfd)
+    assert line == ("hpf-pin: error: environment.type: stiffness: plant.engine: mujoco needs a surface to touch "
+                    "(environment.type: plane); a stiffness matrix has no geometry")
+
+
+def test_the_mujoco_engine_runs_the_paper_preset_through_the_cli(tmp_path):
+    pytest.importorskip("mujoco")
+    from hpf_pin.plants.mujoco_plant import MujocoPlant
+
+    cfg = load_config(CONFIGS / "paper_two_link.yaml", None)
+    data = {"plant.engine": "mujoco", "plant.tool_radius": 0.01, "simulation.duration": 0.5,
+            "simulation.settle_time": 0.2}
+    path = write_config(tmp_path, data)
+    sim = build_scenario(load_config(path))
+    assert isinstance(sim.plant, MujocoPlant) and sim.plant.contact.tool_radius == 0.01
+    assert np.allclose(sim.plant.viscous, cfg.plant.viscous) and sim.plant.substeps == cfg.plant.substeps
+    assert main(["run", path, *FLAGS, "--out", str(tmp_path / "o")]) == 0
+    log = np.load(tmp_path / "o" / "log.npz")
+    assert np.all(log["F_e"][200:, 0] > 15.0)  # the paper's tool starts on the wall and presses 20 N

@@ -203,6 +203,9 @@ def run_id(cfg) -> str:
         data.pop("sensors", None)
     else:  # the numbers count, not the profile they came from
         data["sensors"].pop("profile", None)
+    if data.get("plant", {}).get("engine") == "native":  # the native plant: the id it had before the engines
+        for key in ("engine", "contact", "tool_radius", "plate_mass"):
+            data["plant"].pop(key, None)
     if data.get("robot", {}).get("urdf") is not None:
         try:
             path = cfg.urdf_path()
