@@ -184,3 +184,18 @@ def test_closed_loop_presets_on_the_compliant_plate_match_the_native_plant(name)
     F_d = np.max(np.abs(native.arrays["F_d"]))
     trace = np.sqrt(np.mean(np.sum((native.arrays["F_e"] - mujoco_run.arrays["F_e"]) ** 2, axis=1)))
     assert trace <= 0.05 * F_d
+
+
+def test_the_stability_check_linearises_the_mujoco_loop_as_the_native_one():
+    """The check sets states by hand and differentiates the period map: the plate follows the tool, so the
+    map is a function of the loop's state; the spectral radii in contact and in free space agree."""
+    from hpf_pin.stability import check_stability
+
+    cfg, sim = _scenario("ur5_table")
+    native = check_stability(sim)
+    mujoco_cfg = cfg.model_copy(update={"plant": cfg.plant.model_copy(update={"engine": "mujoco"})})
+    mj = check_stability(build_scenario(mujoco_cfg))
+    assert native.settled and mj.settled and mj.stable == native.stable
+    assert abs(mj.spectral_radius - native.spectral_radius) < 1e-5
+    assert abs(mj.free_space_radius - native.free_space_radius) < 1e-6
+    assert mj.contact_force[0] == pytest.approx(native.contact_force[0], rel=1e-4)

@@ -44,6 +44,7 @@ _HALF_SIZE = 5.0  # [m] the plate's half extent across the normal
 _HALF_THICKNESS = 0.05  # [m]
 _SOLIMP = [0.9999, 0.9999, 0.001, 0.5, 2.0]  # near-rigid: MuJoCo's largest impedance, from the first contact
 PLATE_OMEGA_H = 1.5  # [-] the plate's natural frequency times the physics step (RK4 is stable below 2.8)
+FOLLOW_PENETRATION = 1e-9  # [m] the tool's depth in the plate's face when the state is set by hand
 _PLATE_INERTIA = 1e-6  # [kg m^2] the plate does not rotate; MuJoCo needs its inertia positive
 
 
@@ -159,9 +160,11 @@ class SurfaceContact:
         return np.concatenate([F, np.zeros(3)]) if self.pose else F[self.rows]
 
     def follow(self, data, X: np.ndarray, V: np.ndarray) -> None:
-        """The plate where the tool sphere at X [m] (3,), moving at V [m/s] (3,), leaves it at rest: pressed to
-        the sphere's depth n . (X - P) if positive (moving with it), else at its rest position."""
+        """The plate where the tool sphere at X [m] (3,), moving at V [m/s] (3,), leaves it: pressed to the
+        sphere's depth n . (X - P) less FOLLOW_PENETRATION if that is positive (moving with it), else at its
+        rest position. The sphere then sits FOLLOW_PENETRATION inside the face, never on it: a contact on the
+        boundary of MuJoCo's active set would switch on or off with round-off, and with it the force."""
         n = self.plane.normal
         depth = float(n @ (X - self.plane.point))
-        data.qpos[self.qpos] = max(depth, 0.0)
+        data.qpos[self.qpos] = max(depth - FOLLOW_PENETRATION, 0.0)
         data.qvel[self.dof] = float(n @ V) if depth > 0.0 else 0.0
