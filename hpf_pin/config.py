@@ -569,10 +569,11 @@ class RunSpec(Strict):
     description: str = ""
     observer: Optional[ObserverConfig] = None  # default: the shared scenario's
     controller: Optional[ControllerConfig] = None  # default: the shared scenario's
+    plant: Optional[dict] = None  # merged over the shared scenario's plant section (another engine, say)
 
 
 class ComparisonConfig(Strict):
-    """Several runs on one shared scenario, differing in observer, controller or gains.
+    """Several runs on one shared scenario, differing in observer, controller, gains or plant.
 
     In YAML: a scenario (every ScenarioConfig key; ``observer`` and ``controller`` may be
     left out if every run gives them) plus ``runs:``, a list of RunSpec. ``scenarios``
@@ -623,6 +624,9 @@ def run_mappings(data: dict, source: str = "config") -> list[tuple[str, dict]]:
                 merged[key] = value.model_dump()
             elif key not in shared:
                 raise ConfigError(f"{source}: runs.{i}.{key}: missing, and the shared scenario has no {key}")
+        if run.plant is not None:
+            base = shared.get("plant") or {}
+            merged["plant"] = deep_merge(base if isinstance(base, dict) else {}, run.plant)
         out.append((run.name, merged))
     return out
 

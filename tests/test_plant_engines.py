@@ -113,3 +113,19 @@ def test_the_mujoco_engine_runs_the_paper_preset_through_the_cli(tmp_path):
     assert main(["run", path, *FLAGS, "--out", str(tmp_path / "o")]) == 0
     log = np.load(tmp_path / "o" / "log.npz")
     assert np.all(log["F_e"][200:, 0] > 15.0)  # the paper's tool starts on the wall and presses 20 N
+
+
+def test_a_comparison_run_may_set_its_own_plant_section_merged_over_the_shared_one():
+    from hpf_pin.config import parse_comparison, read_config_data
+
+    _, data = read_config_data(CONFIGS / "ur5_table.yaml")
+    data["runs"] = [{"name": "native"}, {"name": "mujoco", "plant": {"engine": "mujoco", "tool_radius": 0.002}}]
+    native, mujoco = parse_comparison(data, CONFIGS, "c.yaml").scenarios
+    assert native.plant.engine == "native" and mujoco.plant.engine == "mujoco"
+    assert mujoco.plant.tool_radius == 0.002
+    assert mujoco.plant.viscous == native.plant.viscous and mujoco.plant.disturbance == native.plant.disturbance
+    data["runs"][1]["plant"] = {"engine": "bullet"}
+    with pytest.raises(ConfigError) as info:
+        parse_comparison(data, CONFIGS, "c.yaml")
+    assert "\n" not in str(info.value)
+    assert str(info.value).startswith("c.yaml (run 'mujoco'): plant.engine: ")
