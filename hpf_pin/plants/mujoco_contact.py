@@ -10,7 +10,7 @@ c [N s/m], unilateral). In MuJoCo it is
   the native spring it never pulls the tool, and it does not rebound through its rest). Its mass m
   [kg] (``plate_mass``) adds m d^2x/dt^2 to the measured force, so by default it is the lightest that
   RK4 integrates well at the physics step h, sqrt(k / m) h = PLATE_OMEGA_H with c h / m <= 1
-  (:func:`auto_plate_mass`: 1.1 g at 1e4 N/m and h = 0.5 ms; 0.1 kg would add 10 % to ur5_table's
+  (:func:`auto_plate_mass`: 1.1 g at 1e4 N/m and h = 0.5 ms; 10 g would add 10 % to ur5_table's
   RMS force error through the controller's fast ripple);
 - its face: a thin box whose face lies at P + r n at rest, so that the sphere touches it when the tool
   site crosses the native plant's plane, n . (X - P) = 0;
