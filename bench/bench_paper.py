@@ -5,12 +5,14 @@ nominal/kinematic model terms of one period), timed in the same process, gives t
 overhead ratio. Prints a table; also the accuracy of each two-link preset.
 
     .venv/bin/python bench/bench_paper.py [--config CONFIG ...] [--repeat N] [--json FILE] [--sensors FILE]
-                                          [--duration S]
+                                          [--duration S] [--engines ENGINE ...]
 
 ``--sensors FILE`` (YAML: a ``sensors`` section, e.g. ``{profile: franka}``, or a mapping ``sensors: {...}`` as
 bench/sensors_franka.yaml) puts the sensor layer into every config; its cost per period is the 'sensors' column
 (0 without a sensors section: the layer is not called).
 ``--duration S`` [s] shortens every run (e.g. to time a sensed run before it diverges); default: the config's.
+``--engines native mujoco`` runs every config on each plant engine (``plant.engine``), one row each; default: the
+config's own. The bare loop is the native plant's Pinocchio calls in either case.
 
 ``--json FILE`` also writes one record per config: config, step_us, bare_us, ratio, the
 split (plant_us, model_us, observer_us, controller_us, sensors_us), steps, wall_s and the accuracy.
@@ -40,7 +42,7 @@ def bare_loop(sim, steps: int) -> float:
     (joint Jacobians, frame placement, frame Jacobian, ABA) plus one period of model terms
     (CRBA, Coriolis matrix, gravity, Jacobian time variation, frame Jacobians)."""
     plant = sim.plant
-    pm, pd, fid = plant._model, plant.robot.model.createData(), plant.robot.ee_frame_id
+    pm, pd, fid = plant.robot.model, plant.robot.model.createData(), plant.robot.ee_frame_id
     nom = sim.nominal
     nm, nd = nom.model, nom.model.createData()
     km, kd, kfid = sim.kinematics.model, sim.kinematics.model.createData(), sim.kinematics.ee_frame_id
@@ -71,16 +73,20 @@ def main() -> None:
     ap.add_argument("--json", metavar="FILE", help="also write the table as a JSON list of records")
     ap.add_argument("--sensors", metavar="FILE", help="YAML of a sensors section put into every config")
     ap.add_argument("--duration", type=float, metavar="S", help="run length [s] (default: each config's)")
+    ap.add_argument("--engines", nargs="*", choices=["native", "mujoco"], help="plant.engine of each row")
     args = ap.parse_args()
     sensors = yaml.safe_load(Path(args.sensors).read_text()) if args.sensors else None
     if isinstance(sensors, dict) and list(sensors) == ["sensors"]:  # a config's fragment: its section
         sensors = sensors["sensors"]
     rows = []
-    for name in args.config:
+    for name, engine in [(c, e) for c in args.config for e in (args.engines or [None])]:
         path = Path(name) if Path(name).is_file() else ROOT / "configs" / name
         cfg = load_config(path) if sensors is None else with_sensors(path, sensors)
         if args.duration is not None:
             cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"duration": args.duration})})
+        if engine is not None:
+            cfg = cfg.model_copy(update={"name": f"{cfg.name} ({engine})",
+                                         "plant": cfg.plant.model_copy(update={"engine": engine})})
         sim = build_scenario(cfg)
         best = None
         for _ in range(args.repeat):  # the step time: untimed runs (the timing hooks cost a little)
