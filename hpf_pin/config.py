@@ -246,9 +246,11 @@ class PlantConfig(Strict):
     joint_limits: Flag = True  # the URDF's position limits stop the arm (docs/plant.md)
     engine: Literal["native", "mujoco"] = "native"  # what integrates the arm (docs/plants.md)
     # plant.engine: mujoco only (absent: the defaults of hpf_pin.plants.build, docs/plants.md)
-    contact: Optional[Literal["compliant"]] = None  # the surface: a plate on the environment's spring
+    # the surface: compliant (a plate on the environment's spring; the default) or rigid (MuJoCo's contact)
+    contact: Optional[Literal["compliant", "rigid"]] = None
     tool_radius: Optional[Num] = Field(None, gt=0)  # [m] the tool sphere that touches the surface
-    plate_mass: Optional[Num] = Field(None, gt=0)  # [kg] the plate's; absent: the lightest RK4 integrates well
+    plate_mass: Optional[Num] = Field(None, gt=0)  # [kg] compliant: the plate's; absent: the lightest RK4 takes
+    mu: Optional[Num] = Field(None, ge=0)  # [-] rigid: the Coulomb friction coefficient at the contact (default 1)
 
     @model_validator(mode="before")
     @classmethod
@@ -259,10 +261,15 @@ class PlantConfig(Strict):
 
     @model_validator(mode="after")
     def _engine_fields(self):
-        given = [k for k in ("contact", "tool_radius", "plate_mass") if getattr(self, k) is not None]
+        given = [k for k in ("contact", "tool_radius", "plate_mass", "mu") if getattr(self, k) is not None]
         if self.engine == "native" and given:
             raise ValueError(f"{given[0]}: applies with engine: mujoco (the native plant's contact is the "
                              "environment's spring itself)")
+        rigid = self.contact == "rigid"
+        if self.plate_mass is not None and rigid:
+            raise ValueError("plate_mass: applies with contact: compliant (a rigid surface has no plate)")
+        if self.mu is not None and not rigid:
+            raise ValueError("mu: applies with contact: rigid (the compliant plate's contact is frictionless)")
         return self
 
 

@@ -168,6 +168,42 @@ def test_a_pose_task_reports_the_force_in_its_position_rows():
     assert F[2] == pytest.approx(-20.0, rel=0.01)  # 20 N along the downward normal
 
 
+def _press(mj, robot, normal: np.ndarray, tangent: np.ndarray, push: float, along: float, steps: int = 1500):
+    """Gravity compensation plus J^T (push normal), and from period 500 on also J^T (along tangent) [N]; returns
+    (F_e, the tool's travel along the tangent [m] since period 500)."""
+    for k in range(steps):
+        mj.measure()
+        X, J = mj.measured_kinematics()
+        if k == 500:
+            X0 = X.copy()
+        f = push * normal + (along * tangent if k >= 500 else 0.0)
+        mj.step(robot.gravity(mj.q) + J.T @ f, DT)
+    F = mj.measure()[1]
+    X, _ = mj.measured_kinematics()
+    return F, float(tangent @ (X - X0))
+
+
+@pytest.mark.parametrize("mu", [1.0, 0.2])
+def test_a_rigid_surface_pushes_back_and_holds_or_lets_slide_by_its_friction(ur5, mu):
+    """30 N pressed on ur5_table's table, then 10 N along x: with mu = 1 the friction holds the tool (MuJoCo's
+    soft friction lets it creep a few millimetres) and takes nearly all of the 10 N; with mu = 0.2 it
+    slides, braked by mu times the normal force."""
+    cfg, sim, _ = ur5
+    robot, env, n = sim.plant.robot, sim.env, sim.plant.robot.n
+    normal, tangent = env.U_s[:, 0], np.array([1.0, 0.0, 0.0])
+    mj = _mujoco(cfg, sim, viscous=np.full(n, 20.0), disturbance=None, contact="rigid", mu=mu)
+    assert mj.arm.model.nv == n  # no plate: the surface is fixed
+    mj.q = _at_depth(robot, mj.q0, normal, env.X_e, -1e-3)
+    assert np.array_equal(mj.measure()[1], np.zeros(3))  # 1 mm short of the native plane: no contact
+    F, travel = _press(mj, robot, normal, tangent, 30.0, 10.0)
+    F_n, F_t = float(normal @ F), float(tangent @ F)
+    assert 28.0 < F_n < 34.0
+    if mu == 1.0:
+        assert 8.0 < F_t < 10.5 and abs(travel) < 5e-3
+    else:
+        assert F_t == pytest.approx(mu * F_n, rel=0.02) and travel > 10e-3
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper_two_link", "ur5_table", "panda_wall"])
 def test_closed_loop_presets_on_the_compliant_plate_match_the_native_plant(name):

@@ -129,3 +129,16 @@ def test_a_comparison_run_may_set_its_own_plant_section_merged_over_the_shared_o
         parse_comparison(data, CONFIGS, "c.yaml")
     assert "\n" not in str(info.value)
     assert str(info.value).startswith("c.yaml (run 'mujoco'): plant.engine: ")
+
+
+@pytest.mark.parametrize("plant, message", [
+    ({"engine": "mujoco", "mu": 0.5}, "plant.mu: applies with contact: rigid (the compliant plate's contact is "
+                                      "frictionless)"),
+    ({"engine": "mujoco", "contact": "rigid", "plate_mass": 0.01}, "plant.plate_mass: applies with contact: "
+                                                                   "compliant (a rigid surface has no plate)"),
+    ({"engine": "mujoco", "contact": "rigid", "mu": -1}, "plant.mu: "),
+])
+def test_the_surfaces_own_fields_apply_to_their_surface(tmp_path, capfd, plant, message):
+    cfg = write_config(tmp_path, {f"plant.{k}": v for k, v in plant.items()})
+    line = _one_error_line(main(["run", cfg, *FLAGS, "--out", str(tmp_path / "o")]), capfd)
+    assert message in line

@@ -1,4 +1,4 @@
-"""The contact surface of the MuJoCo plant: a compliant plate touched through one small tool geom.
+"""The contact surface of the MuJoCo plant: a compliant plate or a rigid surface, touched by one small tool geom.
 
 Only the tool touches the world: the arm has no geoms (:mod:`.mujoco_model`) but a sphere of radius r
 [m] (``tool_radius``) centred at the tool site. The environment is a plane of
@@ -19,6 +19,10 @@ c [N s/m], unilateral). In MuJoCo it is
   impedance). MuJoCo's contact stiffness scales with the mass it moves (here the plate's): pressing 30 N
   on ur5_table's 1e4 N/m, the tool goes 0.9 um deeper than the native plant's 3 mm.
 
+A rigid surface (``plant.contact: rigid``) is the same face fixed in the world, touched through MuJoCo's
+contact with its default solver parameters and Coulomb friction mu (``condim`` 3): the environment's
+stiffness and damping play no part in it, and the measured force has the friction's tangential part.
+
 The measured force F_e [N] is the solver's contact force of the tool geom on the plate, in world axes,
 reported in the task coordinates of the native plant (the task's position rows; a pose task's rotation
 rows are 0: the sphere's contact force passes through its centre, the tool frame's origin).
@@ -36,7 +40,7 @@ from ..robot import RobotModel
 from .mujoco_model import TOOL_SITE
 
 __all__ = ["PLATE", "TOOL_GEOM", "PLATE_OMEGA_H", "Plane", "plane_of", "auto_plate_mass", "add_compliant_surface",
-           "SurfaceContact"]
+           "add_rigid_surface", "SurfaceContact"]
 
 PLATE = "hpf_pin_plate"  # the plate's body, joint and geom
 TOOL_GEOM = "hpf_pin_tool_geom"
@@ -100,21 +104,42 @@ def _quat_z_to(normal: np.ndarray) -> np.ndarray:
 
 def add_compliant_surface(spec, plane: Plane, tool_radius: float, plate_mass: float, timestep: float) -> None:
     """Add the tool sphere at the tool site and the spring-mounted plate (module docstring) to ``spec``."""
-    site = spec.site(TOOL_SITE)
-    solref = [2.0 * timestep, 1.0]
-    site.parent.add_geom(name=TOOL_GEOM, type=_mj().mjtGeom.mjGEOM_SPHERE, size=[tool_radius, 0, 0],
-                         pos=np.array(site.pos), condim=1, solref=solref, solimp=_SOLIMP, rgba=[0.9, 0.3, 0.1, 1])
+    mj = _mj()
+    contact = dict(condim=1, solref=[2.0 * timestep, 1.0], solimp=_SOLIMP)
+    _add_tool(spec, tool_radius, contact)
     body = spec.worldbody.add_body(name=PLATE, pos=plane.point + tool_radius * plane.normal,
                                    quat=_quat_z_to(plane.normal), gravcomp=1.0)
     body.explicitinertial = True
     body.mass = float(plate_mass)
     body.inertia = [_PLATE_INERTIA] * 3
-    mj = _mj()
     body.add_joint(name=PLATE, type=mj.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1], stiffness=[plane.stiffness, 0, 0],
                    damping=[plane.damping, 0, 0], limited=mj.mjtLimited.mjLIMITED_TRUE,
                    range=[0.0, 10.0 * _HALF_THICKNESS])
-    body.add_geom(name=PLATE, type=mj.mjtGeom.mjGEOM_BOX, size=[_HALF_SIZE, _HALF_SIZE, _HALF_THICKNESS],
-                  pos=[0, 0, _HALF_THICKNESS], condim=1, solref=solref, solimp=_SOLIMP, rgba=[0.6, 0.6, 0.7, 0.5])
+    _add_face(body, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], contact)
+
+
+def add_rigid_surface(spec, plane: Plane, tool_radius: float, mu: float) -> None:
+    """Add the tool sphere at the tool site and a fixed surface, its face at P + r n, touched through MuJoCo's
+    contact with its default solver parameters and Coulomb friction ``mu`` [-] (``condim`` 3)."""
+    contact = dict(condim=3, friction=[float(mu), 0.005, 0.0001])  # MuJoCo's torsional and rolling defaults
+    _add_tool(spec, tool_radius, contact)
+    _add_face(spec.worldbody, plane.point + tool_radius * plane.normal, _quat_z_to(plane.normal), contact)
+
+
+def _add_tool(spec, tool_radius: float, contact: dict) -> None:
+    """The tool sphere (TOOL_GEOM) of radius ``tool_radius`` [m] at the tool site, in the site's body."""
+    site = spec.site(TOOL_SITE)
+    site.parent.add_geom(name=TOOL_GEOM, type=_mj().mjtGeom.mjGEOM_SPHERE, size=[tool_radius, 0, 0],
+                         pos=np.array(site.pos), rgba=[0.9, 0.3, 0.1, 1], **contact)
+
+
+def _add_face(body, pos, quat, contact: dict) -> None:
+    """The surface's box (PLATE) in ``body``, its face through ``pos`` [m] normal to the frame's z axis."""
+    R = np.zeros(9)
+    _mj().mju_quat2Mat(R, np.asarray(quat, dtype=float))
+    centre = np.asarray(pos, dtype=float) + _HALF_THICKNESS * R.reshape(3, 3)[:, 2]
+    body.add_geom(name=PLATE, type=_mj().mjtGeom.mjGEOM_BOX, size=[_HALF_SIZE, _HALF_SIZE, _HALF_THICKNESS],
+                  pos=centre, quat=np.asarray(quat, dtype=float), rgba=[0.6, 0.6, 0.7, 0.5], **contact)
 
 
 def _mj():
@@ -131,15 +156,18 @@ class SurfaceContact:
         self.plane, self.tool_radius = plane, float(tool_radius)
         self.tool = mj.mj_name2id(model, mj.mjtObj.mjOBJ_GEOM, TOOL_GEOM)
         self.plate = mj.mj_name2id(model, mj.mjtObj.mjOBJ_GEOM, PLATE)
-        joint = mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, PLATE)
-        self.qpos, self.dof = int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint])
+        joint = mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, PLATE)  # -1: a rigid surface has none
+        self.rigid = joint < 0
+        self.qpos, self.dof = (None, None) if self.rigid else (int(model.jnt_qposadr[joint]),
+                                                               int(model.jnt_dofadr[joint]))
         self.pose = robot.task == "pose"
         self.rows = robot._rows
         self._f6 = np.zeros(6)
 
     def set_step(self, model, h: float) -> None:
-        """The contact's time constant for the physics step h [s]."""
-        model.geom_solref[[self.tool, self.plate], 0] = 2.0 * h
+        """The compliant contact's time constant for the physics step h [s] (a rigid one keeps MuJoCo's)."""
+        if not self.rigid:
+            model.geom_solref[[self.tool, self.plate], 0] = 2.0 * h
 
     def world_force(self, model, data) -> np.ndarray:
         """The force [N] (3,) the tool geom applies to the plate, in world axes, of ``data`` after ``mj_forward``."""
@@ -164,6 +192,8 @@ class SurfaceContact:
         sphere's depth n . (X - P) less FOLLOW_PENETRATION if that is positive (moving with it), else at its
         rest position. The sphere then sits FOLLOW_PENETRATION inside the face, never on it: a contact on the
         boundary of MuJoCo's active set would switch on or off with round-off, and with it the force."""
+        if self.rigid:
+            return
         n = self.plane.normal
         depth = float(n @ (X - self.plane.point))
         data.qpos[self.qpos] = max(depth - FOLLOW_PENETRATION, 0.0)

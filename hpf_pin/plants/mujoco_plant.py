@@ -37,7 +37,7 @@ from ..robot import RobotModel
 from ..text import plural
 from ..trajectories import VectorTrajectory
 from .engines import require_mujoco
-from .mujoco_contact import SurfaceContact, add_compliant_surface, auto_plate_mass, plane_of
+from .mujoco_contact import SurfaceContact, add_compliant_surface, add_rigid_surface, auto_plate_mass, plane_of
 from .mujoco_model import MujocoArm, arm_spec, compile_spec
 
 __all__ = ["MujocoPlant", "INTEGRATORS", "build_mujoco_plant"]
@@ -306,11 +306,12 @@ def _same_surface(env, surface) -> bool:
 def build_mujoco_plant(xml: str, robot: RobotModel, env: ContactEnvironment, q0: np.ndarray, v0: np.ndarray,
                        locked: Optional[dict] = None, *, source: str = "URDF", contact: str = "compliant",
                        tool_radius: float = 0.005, plate_mass: Optional[float] = None, dt: float = 1e-3,
-                       substeps: int = 2, joint_limits: bool = True, **kw) -> MujocoPlant:
+                       substeps: int = 2, joint_limits: bool = True, mu: float = 1.0, **kw) -> MujocoPlant:
     """The MuJoCo plant of ``robot`` (built from the URDF text ``xml``) touching the plane ``env`` through a
     tool sphere of ``tool_radius`` [m]. ``contact``: "compliant" (the plate of ``plate_mass`` [kg], by default
-    :func:`~.mujoco_contact.auto_plate_mass`, on the environment's spring) or "none" (free space). ``kw`` go
-    to :class:`MujocoPlant` (friction, disturbance, integrator)."""
+    :func:`~.mujoco_contact.auto_plate_mass`, on the environment's spring), "rigid" (a fixed surface with
+    MuJoCo's default contact and friction coefficient ``mu``) or "none" (free space). ``kw`` go to
+    :class:`MujocoPlant` (friction, disturbance, integrator)."""
     h = float(dt) / int(substeps)
     spec = arm_spec(xml, robot, locked, source=source, joint_limits=joint_limits, timestep=h)
     plane = None
@@ -318,9 +319,12 @@ def build_mujoco_plant(xml: str, robot: RobotModel, env: ContactEnvironment, q0:
         plane = plane_of(env, robot, q0)
         mass = auto_plate_mass(plane, h) if plate_mass is None else float(plate_mass)
         add_compliant_surface(spec, plane, tool_radius, mass, h)
+    elif contact == "rigid":
+        plane = plane_of(env, robot, q0)
+        add_rigid_surface(spec, plane, tool_radius, mu)
     elif contact != "none":
-        raise ConfigError(f"plant.contact: {contact!r} is not one of ['compliant', 'none']")
+        raise ConfigError(f"plant.contact: {contact!r} is not one of ['compliant', 'rigid', 'none']")
     model = compile_spec(spec, source)
-    arm = MujocoArm.of(model, robot, source, extra_dofs=0 if plane is None else 1)
+    arm = MujocoArm.of(model, robot, source, extra_dofs=1 if contact == "compliant" else 0)
     surface = None if plane is None else SurfaceContact(model, robot, plane, tool_radius)
     return MujocoPlant(robot, arm, env, q0, v0, substeps=substeps, joint_limits=joint_limits, contact=surface, **kw)

@@ -204,7 +204,7 @@ def run_id(cfg) -> str:
     else:  # the numbers count, not the profile they came from
         data["sensors"].pop("profile", None)
     if data.get("plant", {}).get("engine") == "native":  # the native plant: the id it had before the engines
-        for key in ("engine", "contact", "tool_radius", "plate_mass"):
+        for key in ("engine", "contact", "tool_radius", "plate_mass", "mu"):
             data["plant"].pop(key, None)
     if data.get("robot", {}).get("urdf") is not None:
         try:
