@@ -139,9 +139,15 @@ def test_joint_limits_stop_the_arm_and_can_be_switched_off():
     assert free.q[0] > upper + 0.1
 
 
-def test_a_diverging_run_stays_non_finite():
-    """MuJoCo's automatic reset is off: an exploding state is not silently put back at q0."""
+def test_a_diverging_run_stays_non_finite_and_writes_nothing(tmp_path, monkeypatch, capfd):
+    """MuJoCo's automatic reset is off: an exploding state is not silently put back at q0. MuJoCo's warnings
+    are counted, neither printed nor appended to MUJOCO_LOG.TXT in the working directory."""
+    monkeypatch.chdir(tmp_path)
     robot, _, mj = _pair("ur5", substeps=SUBSTEPS)
     mj.step(np.full(robot.n, 1e300), DT)
     mj.step(np.full(robot.n, 1e300), DT)
     assert not np.all(np.isfinite(mj.v))
+    assert sum(int(w.number) for w in mj._data.warning) > 0
+    assert list(tmp_path.iterdir()) == []
+    out = capfd.readouterr()
+    assert "WARNING" not in out.out + out.err

@@ -1,4 +1,8 @@
-"""The plant engines hpf_pin knows, and the optional MuJoCo package one of them needs."""
+"""The plant engines hpf_pin knows, and the optional MuJoCo package one of them needs.
+
+Importing MuJoCo through :func:`require_mujoco` installs a quiet warning handler, unless the program set
+its own (:func:`_quiet`).
+"""
 
 from __future__ import annotations
 
@@ -32,4 +36,12 @@ def require_mujoco(field: str = "plant.engine"):
     if not low <= version_of(found) < high:
         raise ConfigError(f"{field}: mujoco needs the mujoco package >= 4.1, < 5; version {found} is installed: "
                           f"{_INSTALL}")
+    if mujoco.get_mju_user_warning() is None:  # a handler the program set is kept
+        mujoco.set_mju_user_warning(_quiet)
     return mujoco
+
+
+def _quiet(text) -> None:
+    """MuJoCo's warning handler here: the text is dropped. By default MuJoCo prints it and appends it to
+    MUJOCO_LOG.TXT in the working directory; hpf_pin writes nothing it was not asked to, and its loop
+    reports what MuJoCo warns of (a non-finite state, as a divergence; MjData.warning still counts them)."""
