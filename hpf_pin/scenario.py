@@ -26,8 +26,7 @@ from .limits import set_limits
 from .methods import build_controller, build_observer
 from .observers import ObserverContext
 from .perturbation import perturb_urdf
-from .plant import Plant
-from .plants.build import engine_plant
+from .plants.build import build_plant
 from .robot import RobotModel
 from .schema import as_vector
 from .sensors.layer import SensorLayer
@@ -162,12 +161,7 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
     env = build_environment(cfg, m)
     pc = cfg.plant
     disturbance = None if pc.disturbance is None else build_trajectory(pc.disturbance, n, "plant.disturbance")
-    plant = Plant(robot, env, q0, v0,
-                  viscous=as_vector(pc.viscous, n, "plant.viscous"),
-                  coulomb=as_vector(pc.coulomb, n, "plant.coulomb"),
-                  disturbance=disturbance, substeps=pc.substeps, integrator=pc.integrator,
-                  joint_limits=pc.joint_limits)
-    plant = engine_plant(cfg, plant)  # plant.engine: mujoco: the same arm and terms in MuJoCo
+    plant = build_plant(cfg, robot, env, q0, v0, disturbance)  # plant.engine: native or mujoco
     dt = float(cfg.simulation.dt)
     tc = cfg.task
     posture = (VectorTrajectory([Constant(x) for x in theta0]) if tc.posture is None
