@@ -142,3 +142,19 @@ def test_the_surfaces_own_fields_apply_to_their_surface(tmp_path, capfd, plant, 
     cfg = write_config(tmp_path, {f"plant.{k}": v for k, v in plant.items()})
     line = _one_error_line(main(["run", cfg, *FLAGS, "--out", str(tmp_path / "o")]), capfd)
     assert message in line
+
+
+@pytest.mark.parametrize("name, preset", [("compare_plants_ur5", "ur5_table"), ("compare_plants_panda", "panda_wall")])
+def test_the_plant_comparisons_run_their_preset_on_three_plants(name, preset):
+    from hpf_pin.config import load_comparison
+
+    comp = load_comparison(CONFIGS / f"{name}.yaml")
+    base = load_config(CONFIGS / f"{preset}.yaml")
+    plants = [(s.plant.engine, s.plant.contact, s.plant.mu) for s in comp.scenarios]
+    assert plants == [("native", None, None), ("mujoco", "compliant", None), ("mujoco", "rigid", 0.5)]
+    for s in comp.scenarios:  # everything but the plant's engine and surface is the preset's
+        assert s.controller == base.controller and s.observer == base.observer and s.task == base.task
+        assert s.plant.viscous == base.plant.viscous and s.plant.disturbance == base.plant.disturbance
+    native = build_scenario(comp.scenarios[0])
+    assert isinstance(native.plant, Plant)  # the native run is the preset's own plant
+    assert run_id(comp.scenarios[0].model_copy(update={"name": base.name})) == run_id(base)
