@@ -170,11 +170,12 @@ class HGOConfig(_Method):
 
 @register("observer", O.FiniteDifferenceObserver, O.FDParams)
 class FDConfig(_Method):
-    """Cut-off of the low-pass; ``cutoff`` >= the Nyquist frequency means no filtering."""
+    """Cut-off of the low-pass; ``cutoff`` >= the Nyquist frequency means no filtering; ``auto``: the observer
+    bandwidth of the auto gains, within the encoder noise's bound (hpf_pin.autogains)."""
 
     type: Literal["fd"] = "fd"
     main_gains: ClassVar[tuple[str, ...]] = ("cutoff",)
-    cutoff: Num = Field(50.0, gt=0)  # f_c [Hz]
+    cutoff: Annotated[Union[Literal["auto"], float], positive_or(("auto",))] = 50.0  # f_c [Hz]
     v_hat0: Vec | None = None  # [rad/s]; default: zero
 
 
