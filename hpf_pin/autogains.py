@@ -168,7 +168,7 @@ def _estimate_noise(fig, observer, w_o: float, cutoff: float) -> tuple[np.ndarra
         gain = sb.nno_noise(w_o, dt, ZETA)
     elif kind == "fd":
         gain = sb.fd_noise(cutoff if _is_auto(observer.cutoff) else 2.0 * np.pi * float(observer.cutoff), dt)
-    elif kind == "hgo":  # s^2 + (alpha1/eps) s + alpha2/eps^2: bandwidth sqrt(alpha2)/eps, damping alpha1/(2 sqrt(alpha2))
+    elif kind == "hgo":  # s^2 + (alpha1/eps) s + alpha2/eps^2: bandwidth sqrt(alpha2)/eps, damping a1/(2 sqrt(a2))
         a1, a2 = float(np.max(observer.alpha1)), float(np.min(observer.alpha2))
         gain = sb.nno_noise(np.sqrt(a2) / float(observer.eps), dt, a1 / (2.0 * np.sqrt(a2)))
     else:

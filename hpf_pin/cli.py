@@ -12,7 +12,7 @@
     hpf-pin inspect [CONFIG | ROBOT [--ee FRAME] [--target-force N]] [--json]
     hpf-pin view DIR [--html FILE [--overwrite]] [--zmq-url URL] [--fps N]
     hpf-pin serve [--host HOST]
-    hpf-pin init ROBOT [--ee FRAME] [--target-force N] [--out FILE] [--overwrite] [--force]
+    hpf-pin init ROBOT [--ee FRAME] [--target-force N] [--sensors PROFILE] [--out FILE] [--overwrite] [--force]
     hpf-pin robots [--json]
 
 Errors become one line on stderr and a non-zero exit: 2 for bad input (config, URDF,
@@ -285,16 +285,16 @@ def _add_robots_parser(sub) -> None:
     r.set_defaults(func=_cmd_robots)
 
 
-def _init_scenario(robot: str, ee=None, target_force=None, force: bool = False, say=print):
+def _init_scenario(robot: str, ee=None, target_force=None, force: bool = False, say=print, sensors=None):
     """(InitResult, its built Simulation, the search) of `hpf-pin init ROBOT`: the candidate that passes init's
     check (hpf_pin.init_search), validated before anything is written; InitRefused when none does, unless
-    ``force`` (then the best one, marked as failing)."""
+    ``force`` (then the best one, marked as failing). ``sensors``: a sensor profile's name."""
     from .config import parse_config
     from .errors import InitRefused
     from .init_search import search_scenario
     from .scenario import build_scenario
 
-    found = search_scenario(robot, ee=ee, target_force=target_force, say=say)
+    found = search_scenario(robot, ee=ee, target_force=target_force, say=say, sensors=sensors)
     if not found.passes and not force:
         raise InitRefused(f"init {robot}: no scenario passes init's bounds ({len(found.trials)} candidates tried "
                           f"in {found.seconds:.0f} s): {found.reason()}; --force writes the best one anyway")
@@ -310,7 +310,12 @@ def _cmd_init(args) -> int:
 
     if args.out:  # a bad --out is said before the search runs
         check_file(Path(args.out), "--out", args.overwrite)
-    result, sim, found = _init_scenario(args.robot, ee=args.ee, target_force=args.target_force, force=args.force)
+    if args.sensors is not None:  # so is an unknown profile
+        from .init_sensors import read
+
+        read(args.sensors)
+    result, sim, found = _init_scenario(args.robot, ee=args.ee, target_force=args.target_force, force=args.force,
+                                        sensors=args.sensors)
     out = check_file(Path(args.out) if args.out else Path(f"{result.name}.yaml"), "--out", args.overwrite)
     write_config(result, out, overwrite=args.overwrite)
     locked = ", ".join(f"{k} = {v:g}" for k, v in result.locked.items()) or "none"
@@ -626,6 +631,9 @@ def _add_init(sub) -> None:
                                                  "else the end of the chain)")
     n.add_argument("--target-force", type=_positive, metavar="N",
                    help="force target [N] (default: 0.3 x what the arm can hold along the plane normal at q0)")
+    n.add_argument("--sensors", metavar="PROFILE", help="measure and actuate as the sensor profile "
+                   "configs/sensors/PROFILE.yaml says (franka, ur_eseries, ...), at its control period; the auto gains "
+                   "take its delays, lags, noise and rate limit into account")
     n.add_argument("--out", metavar="FILE", help="config file to write (default: ./<robot>_init.yaml: ur5_init.yaml "
                                                  "for ur5, arm_init.yaml for path/to/arm.urdf)")
     n.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")

@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
+from . import init_sensors
 from .errors import ConfigError
 from .guards import MAX_URDF_BYTES, read_text, readable_file
 from .limits import FLOOR, RATIO_MAX, SIZE, V_RATIO_MAX, V_TIP, Limits, judge_limits, set_limits
@@ -1085,7 +1086,7 @@ def _command(f: dict) -> str:
     """The `hpf-pin init` command line that writes this scenario (--ee and --target-force where given)."""
     ee = f" --ee {f['tool']}" if f["ee_reason"] == "given with --ee" else ""
     force = f" --target-force {f['F_d']:g}" if f["force_why"] == "given with --target-force" else ""
-    return f"hpf-pin init {f['robot']}{ee}{force}"
+    return f"hpf-pin init {f['robot']}{ee}{force}{init_sensors.flag(f.get('profile'))}"
 
 
 def _comments(f: dict, data: dict) -> tuple[list[str], dict]:
@@ -1097,8 +1098,8 @@ def _comments(f: dict, data: dict) -> tuple[list[str], dict]:
         f"Written by `{_command(f)}` from {f['where']}. The tool ({f['tool']}) presses "
         f"{f['F_d']:g} N {push} on a plane {GAP * 100:g} cm from it at q0 (k = 1e4 N/m) while it tracks "
         f"{motion} on it. Observer and controller are the paper's NNO + HPFTC; their gains are `auto`, "
-        "derived from the model when the scenario is built. Every other value was chosen from the URDF at "
-        "q0; the comments say how. Edit any of them.", LINE_WIDTH - 2)
+        f"derived from the model when the scenario is built.{init_sensors.header(f.get('profile'))} Every other "
+        "value was chosen from the URDF at q0; the comments say how. Edit any of them.", LINE_WIDTH - 2)
     holds = ", ".join(f"{a}: {_n(F)} N" for a, F in f["F_axes"].items())
     no_limit = [n for n, g in zip(f["joints"], f["arm"].effort_given) if not g]
     c = _robot_comments(f)
@@ -1136,19 +1137,23 @@ def _comments(f: dict, data: dict) -> tuple[list[str], dict]:
         "simulation.settle_from": "metrics over t >= contact + 2 s",
         "simulation.clip_torque": "limits are reported; set true to clip to them",
     })
+    c.update(init_sensors.comments(f.get("profile")))
     return header, c
 
 
 def scenario_for(robot: str, ee: Optional[str] = None, target_force: Optional[float] = None,
-                 variant: Variant = Variant()) -> InitResult:
+                 variant: Variant = Variant(), sensors: Optional[str] = None) -> InitResult:
     """A commented scenario for ``robot`` (an example-robot-data name or a URDF path).
 
     ``ee`` names the tool frame (default: chosen from the URDF); ``target_force`` [N]
     overrides the force target (it must be > 0 and at most what the arm can hold);
-    ``variant``: what init's bounded search changed (hpf_pin.init_search).
+    ``variant``: what init's bounded search changed (hpf_pin.init_search); ``sensors``: a
+    sensor profile's name (hpf_pin.init_sensors).
     """
+    profile = init_sensors.read(sensors)
     f = _choose(robot, ee, target_force, variant)
-    data = _config(f)
+    f["profile"] = profile
+    data = init_sensors.apply(_config(f), profile)
     header, comments = _comments(f, data)
     pose, arm = f["pose"], f["arm"]
     notes = {"search_level": f["found"].level, "samples": f["found"].samples, "rank": f["found"].rank,

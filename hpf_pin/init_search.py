@@ -52,7 +52,7 @@ from .errors import ConfigError, HpfPinWarning
 from .init import InitResult, Variant, render_yaml, round_sig, scenario_for
 
 __all__ = ["Trial", "SearchResult", "search_scenario", "evaluate", "joint_limit_excursions", "T_TRIAL",
-           "MAX_TRIALS", "BOUNDS"]
+           "MAX_TRIALS", "BOUNDS", "REMEDIES", "SENSOR_REMEDIES"]
 
 T_TRIAL = 6.0  # [s] see the module doc
 MAX_TRIALS = 8  # candidates tried at most
@@ -186,6 +186,7 @@ MOVES = {
     "observer": _bandwidth("observer_bandwidth", "observer bandwidth", C_O, (0.2, 0.12)),
     "damping": _bandwidth("damping_bandwidth", "damping bandwidth", C_D, (0.2, 0.12)),
     "damping_up": _bandwidth("damping_bandwidth", "damping bandwidth", C_D, (0.45, 0.6), up=True),
+    "observer_up": _bandwidth("observer_bandwidth", "observer bandwidth", C_O, (0.45, 0.6), up=True),
     "force": _Move("force_scale", (0.5, 0.25, 0.125), lambda old, new: f"F_d x {new:g} (was x {old:g})"),
     "force_up": _Move("force_scale", (1.5, 2.0, 3.0), lambda old, new: f"F_d x {new:g} (was x {old:g})", up=True),
     "circle": _Move("radius", (0.01, 0.005), lambda old, new: f"circle radius {old * 100:g} cm -> {new * 100:g} cm"),
@@ -204,6 +205,10 @@ REMEDIES = {
     "position": ("circle", "damping_up", "q0", "learning"),
     "force": ("force_up", "learning", "observer", "q0", "circle"),
 }
+# with a sensor profile whose delays bound the loops (hpf_pin.sensor_bounds.loop_crossover), the observer's lag
+# is part of what bounds them: a faster observer (within its noise bound) lets the loops' crossover rise
+SENSOR_REMEDIES = {**REMEDIES, "position": ("circle", "observer_up", "damping_up", "q0", "learning"),
+                   "force": ("observer_up", "force_up", "learning", "observer", "q0", "circle")}
 ORDER = ("divergence", "stability", "torque", "joint_limit", "position", "force")  # the bound fixed first
 BLOW_UP = 2.0
 EARLY = 0.1  # [s] a torque peak before this, with the force ramp (1 s) below a tenth of F_d, is not the force's
@@ -336,13 +341,13 @@ def _kind(t: Trial, bound: str) -> str:
     return "torque_blow_up" if t.torque > BLOW_UP else "torque_early" if t.torque_time < EARLY else "torque"
 
 
-def _next_move(best: Trial, dead: set, fixed_force: bool) -> Optional[tuple]:
-    """(move name, bound, variant) of the first remedy left for the first bound ``best`` fails that has not
-    already failed to help with that bound (``dead`` holds those (bound, move) pairs), else None."""
+def _next_move(best: Trial, dead: set, fixed_force: bool, table: dict = REMEDIES) -> Optional[tuple]:
+    """(move name, bound, variant) of the first remedy of ``table`` left for the first bound ``best`` fails that
+    has not already failed to help with that bound (``dead`` holds those (bound, move) pairs), else None."""
     for bound in ORDER:
         if bound not in best.failed:
             continue
-        remedies = REMEDIES[_kind(best, bound)]
+        remedies = table[_kind(best, bound)]
         for name in remedies:
             if (bound, name) in dead or (name.startswith("force") and fixed_force):
                 continue
@@ -355,10 +360,10 @@ def _next_move(best: Trial, dead: set, fixed_force: bool) -> Optional[tuple]:
     return None
 
 
-def _candidate(robot: str, ee, target_force, variant: Variant) -> Trial:
+def _candidate(robot: str, ee, target_force, variant: Variant, sensors: Optional[str] = None) -> Trial:
     """The candidate's trial; one that passes it is run again for its whole duration, which is what it is
     judged on then: the written scenario's own run is that run (the simulation is deterministic)."""
-    result = scenario_for(robot, ee=ee, target_force=target_force, variant=variant)
+    result = scenario_for(robot, ee=ee, target_force=target_force, variant=variant, sensors=sensors)
     t = evaluate(result, variant)
     if t.passes and float(result.data["simulation"]["duration"]) > T_TRIAL:
         t = evaluate(result, variant, full=True)
@@ -367,19 +372,22 @@ def _candidate(robot: str, ee, target_force, variant: Variant) -> Trial:
 
 
 def search_scenario(robot: str, ee: Optional[str] = None, target_force: Optional[float] = None,
-                    say: Callable[[str], None] = print, max_trials: int = MAX_TRIALS) -> SearchResult:
+                    say: Callable[[str], None] = print, max_trials: int = MAX_TRIALS,
+                    sensors: Optional[str] = None) -> SearchResult:
     """init's first candidate, checked; adapted by what failed (see the module doc) until one passes or
-    ``max_trials`` candidates were tried. ``say`` gets one line per change."""
+    ``max_trials`` candidates were tried. ``say`` gets one line per change. ``sensors`` names a sensor profile
+    (hpf_pin.init_sensors); its candidates are adapted by SENSOR_REMEDIES."""
     start = time.perf_counter()
-    best = _candidate(robot, ee, target_force, Variant())
+    best = _candidate(robot, ee, target_force, Variant(), sensors)
     trials, changes, dead = [best], [], set()
+    table = REMEDIES if sensors is None else SENSOR_REMEDIES
     while not best.passes and len(trials) < max_trials:
-        pick = _next_move(best, dead, target_force is not None)
+        pick = _next_move(best, dead, target_force is not None, table)
         if pick is None:
             break
         name, bound, variant = pick
         try:
-            t = _candidate(robot, ee, target_force, variant)
+            t = _candidate(robot, ee, target_force, variant, sensors)
         except (LookupError, ConfigError):  # no further q0 candidate; a --target-force it cannot hold there
             dead.add((bound, name))
             continue
