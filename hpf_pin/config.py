@@ -360,9 +360,6 @@ class ActuatorConfig(Strict):
     rate_limit: Optional[PerJointPositive] = None  # [N m/s]; none: unbounded
     ripple: one_or_each("in [0, 1)") = 0.0  # fraction of the command, tau (1 + ripple sin(ripple_per_rev theta))
     ripple_per_rev: Count = Field(6, ge=1, le=10_000)  # ripple cycles per joint revolution
-    # the drive before the first command: rest, zero torque; hold, the actual arm's gravity torque at q0 (the
-    # torque that held the arm at rest when the controller took over)
-    start: Literal["rest", "hold"] = "rest"
 
 
 #: (section, fields) of SensorsConfig holding one value per joint, or per task axis of the force

@@ -1,11 +1,8 @@
 """``hpf-pin init ROBOT --sensors PROFILE``: the scenario measured and actuated as a sensor profile says.
 
-The written scenario names the profile (``sensors: {profile: NAME}``, merged when the config is parsed), runs
-at the profile's control period (its ``simulation_dt``), and starts its drive holding the arm
-(``sensors.actuator.start: hold``): a controller takes over an arm that something was holding, and a drive
-with a torque rate limit that starts from zero torque lets the arm drop for as long as it needs to reach the
-gravity torque (20 ms on a panda under Franka's 1000 N m/s). The gains stay ``auto``: they take the profile's
-delays, lags, noise and rate limit into account (docs/gains.md, "Gains for real sensors").
+The written scenario names the profile (``sensors: {profile: NAME}``, merged when the config is parsed) and runs
+at the profile's control period (its ``simulation_dt``). The gains stay ``auto``: they take the profile's delays,
+lags, noise and rate limit into account (docs/gains.md, "Gains for real sensors").
 """
 
 from __future__ import annotations
@@ -30,7 +27,7 @@ def apply(data: dict, profile: Optional[SensorProfile]) -> dict:
     out = dict(data)
     if profile.simulation_dt is not None:
         out["simulation"] = {**data["simulation"], "dt": float(profile.simulation_dt)}
-    out["sensors"] = {"profile": profile.name, "actuator": {"start": "hold"}}
+    out["sensors"] = {"profile": profile.name}
     return out
 
 
@@ -38,13 +35,9 @@ def comments(profile: Optional[SensorProfile]) -> dict:
     """Comments by dotted key for the profile's entries."""
     if profile is None:
         return {}
-    out = {
-        "sensors": (f"measured and actuated as configs/sensors/{profile.name}.yaml says ({profile.description}); "
-                    "its fields are merged under this section when the config is parsed: give any of them here to "
-                    "change it"),
-        "sensors.actuator": ("start hold: the drive starts at the arm's gravity torque at q0, as it was holding the "
-                                   "arm when the controller took over (rest: from zero torque)"),
-    }
+    out = {"sensors": (f"measured and actuated as configs/sensors/{profile.name}.yaml says ({profile.description}); "
+                       "its fields are merged under this section when the config is parsed: give any of them here to "
+                       "change it")}
     if profile.simulation_dt is not None:
         out["simulation.dt"] = "[s] the profile's control period (simulation_dt)"
     return out

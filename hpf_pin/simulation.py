@@ -248,7 +248,7 @@ class Simulation:
         X, J = self.plant.measured_kinematics()
         theta = q if flat else robot.chart(q)
         if k == 0:
-            layer.reset(theta, F_e, robot.gravity(q) if layer.holds else None)
+            layer.reset(theta, F_e)
         theta_m, F_m = layer.measure(theta, F_e, J=J)  # pinv(J^T) if needed; J is full rank off singularities
         return theta, X, theta_m if flat else robot.from_chart(theta_m), F_m
 

@@ -64,11 +64,10 @@ class SensorLayer:
     """Encoders, contact force sensor and actuator of one arm; ``ideal`` when built from no config."""
 
     def __init__(self, encoder: Optional[Encoder] = None, force: Optional[ForceSensor] = None,
-                 actuator: Optional[Actuator] = None, needs_jacobian: bool = False, holds: bool = False):
+                 actuator: Optional[Actuator] = None, needs_jacobian: bool = False):
         self.encoder, self.force, self.actuator = encoder, force, actuator
         self.ideal = encoder is None and force is None and actuator is None
         self.needs_jacobian = needs_jacobian  # the force is estimated from joint torques through J^T
-        self.holds = holds  # the drive starts at the arm's gravity torque (sensors.actuator.start: hold)
 
     @classmethod
     def from_config(cls, cfg, robot, m: int, s: int, dt: float) -> "SensorLayer":
@@ -89,16 +88,16 @@ class SensorLayer:
                                 int(ac.ripple_per_rev), dt, n=n)
         except ConfigError as exc:
             raise ConfigError(f"sensors.{exc}") from None
-        return cls(encoder, force, actuator, needs_jacobian=force.needs_jacobian, holds=ac.start == "hold")
+        return cls(encoder, force, actuator, needs_jacobian=force.needs_jacobian)
 
-    def reset(self, theta0: np.ndarray, F0: np.ndarray, tau0: Optional[np.ndarray] = None) -> None:
+    def reset(self, theta0: np.ndarray, F0: np.ndarray) -> None:
         """Back to the start: every delay line holds the initial reading of theta0 [rad or m] and F0 [N], the
-        actuator at rest at tau0 [N m] (zero torque when None)."""
+        actuator at rest (zero torque)."""
         if self.ideal:
             return
         self.encoder.reset(theta0)
         self.force.reset(F0)
-        self.actuator.reset(np.zeros(len(theta0)) if tau0 is None else tau0)
+        self.actuator.reset(np.zeros(len(theta0)))
 
     def measure(self, theta: np.ndarray, F: np.ndarray, JT_pinv: Optional[np.ndarray] = None,
                 J: Optional[np.ndarray] = None):
