@@ -229,16 +229,23 @@ class Simulation:
         measurement); the joint-torque force estimate maps its noise through pinv(J^T) of the actual arm at
         the true q (the arm's own estimate would use J at q_m: they differ by O(|q_m - q|) in a noise term).
         """
-        t, plant = k * self.dt, self.plant
+        plant = self.plant
         q, F_e = plant.measure()
         v = plant.v.copy()
         theta, X, q_m, F_m = self.sense(k, q, F_e)
         q_hat, v_hat = self.observer.update(q_m)
-        p = self.control(k, t, q_m, F_m, q_hat, v_hat, self._ref(k), limit, v)
+        p = self.act(k, k * self.dt, q_m, F_m, q_hat, v_hat, theta, self._ref(k), limit, v)
+        return p._replace(q=q, F_e=F_e, q_m=q_m, F_m=F_m, X=X)
+
+    def act(self, k: int, t: float, q_m, F_m, q_hat, v_hat, theta, ref: Reference, limit=None, v=None) -> Period:
+        """The rest of a sensed period from the measurement (q_m, F_m) and the observer's estimate: the command,
+        the actuator's torque at the true joint values theta (its ``tau``), the observer's prediction and the
+        plant's step."""
+        p = self.control(k, t, q_m, F_m, q_hat, v_hat, ref, limit, v)
         tau = self.sensors.actuate(p.tau, theta)
         self.observer.predict(q_m, p.tau, p.tau_e, p.terms)  # the command, never the applied tau
-        plant.step(tau, self.dt)
-        return p._replace(q=q, F_e=F_e, tau=tau, q_m=q_m, F_m=F_m, X=X)
+        self.plant.step(tau, self.dt)
+        return p._replace(tau=tau)
 
     def sense(self, k: int, q: np.ndarray, F_e: np.ndarray):
         """(theta (n,) the true chart, X [m] true, q_m (nq,), F_m [N]) of the plant's measurement (q, F_e) at

@@ -41,12 +41,15 @@ from typing import Optional
 import numpy as np
 import pinocchio as pin
 
+from .sensors.layer import SensorLayer
 from .simulation import References, Simulation
 from .trajectories import Constant, VectorTrajectory
 
-__all__ = ["StabilityReport", "check_stability", "linearise", "radius_text"]
+__all__ = ["MAX_DELAY_MARGIN", "StabilityReport", "check_stability", "delay_margin", "linearise", "longer_delay",
+           "margin_text", "radius_text"]
 
 _NEUTRAL_TOL = 2e-3  # |lambda - 1| below which a free-space force-direction mode is neutral
+MAX_DELAY_MARGIN = 20  # [periods] the delay margin's search stops here
 
 
 @dataclass
@@ -62,12 +65,14 @@ class StabilityReport:
     settle_time: float = 0.0  # [s] simulated before the equilibrium search
     contact_force: Optional[list[float]] = None  # F [N] at the in-contact point
     note: str = ""
+    delay_margin_periods: Optional[int] = None  # extra actuator delay kept stable [periods]; -1: unstable at 0
 
     def as_dict(self) -> dict:
         return {"spectral_radius": self.spectral_radius, "stable": self.stable,
                 "dominant_joints": self.dominant_joints, "free_space_radius": self.free_space_radius,
                 "neutral_modes": self.neutral, "settled": self.settled, "settle_time": self.settle_time,
-                "contact_force": self.contact_force, "note": self.note}
+                "contact_force": self.contact_force, "note": self.note,
+                "delay_margin_periods": self.delay_margin_periods}
 
     def summary(self) -> str:
         verdict = "stable" if self.stable else "UNSTABLE"
@@ -75,6 +80,8 @@ class StabilityReport:
              f"{radius_text(self.free_space_radius)} in free space: {verdict}")
         if self.dominant_joints:
             s += f"; dominant mode on {', '.join(self.dominant_joints)}"
+        if self.delay_margin_periods is not None and self.delay_margin_periods >= 0:
+            s += f"; delay margin {margin_text(self.delay_margin_periods)}"
         if self.note:
             s += f" ({self.note})"
         return s
@@ -105,11 +112,17 @@ def _constant_refs(sim: Simulation, F_d: np.ndarray) -> References:
 
 
 class _Loop:
-    """A copy of a Simulation's components, frozen for linearisation, and its period map."""
+    """A copy of a Simulation's components, frozen for linearisation, and its period map.
+
+    With a sensor layer the copy's layer is :meth:`SensorLayer.deterministic` and the state adds the values the
+    layer carries between periods (:meth:`SensorLayer.carried_state`) and the measurement (q_m, F_m) the observer
+    has seen, held for the controller of the next period.
+    """
 
     def __init__(self, sim: Simulation, contact: bool):
         self.sim = copy.deepcopy(sim)
         s = self.sim
+        s.sensors = s.sensors.deterministic()  # noise, drift and quantisation off
         s.reset()
         s.plant.disturbance = None
         s.plant.coulomb = np.zeros(s.plant.robot.n)  # a bounded input, left out
@@ -119,15 +132,56 @@ class _Loop:
         self.refs = _constant_refs(s, F_end)
         self.ref = self.refs(0.0)
         self.model = s.plant.robot.model
-        n = s.plant.robot.n
-        self.fields = [(s.plant, "q", "q"), (s.plant, "v", "v")]
-        self.fields += [(s.observer, a, k) for a, k in s.observer.state_fields]
-        self.fields += [(s.controller, a, k) for a, k in s.controller.state_fields]
-        self.sizes = [n if k == "q" else np.size(getattr(o, a)) for o, a, k in self.fields]
         self.with_dJ = bool(getattr(s.controller, "needs_jdot", True))
         self.limit = ((lambda t, tau: np.clip(tau, -s.effort_limit, s.effort_limit)) if s.clip_torque else None)
-        q, _ = s.plant.measure()
-        s.observer.update(q)  # the state is taken after the observer has seen q_k
+        self.sensed = not s.sensors.ideal
+        self.command = None  # the last period's command to the drive (after the clip) [N m]
+        q, F_e = s.plant.measure()
+        if self.sensed:
+            _, _, self.q_m, self.F_m = s.sense(0, q, F_e)  # period 0: the layer starts from this reading
+            s.observer.update(self.q_m)
+        else:
+            s.observer.update(q)  # the state is taken after the observer has seen q_k
+        self.enumerate()
+
+    def enumerate(self) -> None:
+        """The state's fields (owner, attribute, kind "q" or "v"), the plant's (q, v) first, and their sizes."""
+        s = self.sim
+        fields = [(s.plant, "q", "q"), (s.plant, "v", "v")]
+        fields += [(s.observer, a, k) for a, k in s.observer.state_fields]
+        fields += [(s.controller, a, k) for a, k in s.controller.state_fields]
+        if self.sensed:
+            fields += [(o, a, "v") for o, a in s.sensors.carried_state()]
+            fields += [(self, "q_m", "q"), (self, "F_m", "v")]
+        n = s.plant.robot.n
+        self.fields = fields
+        self.sizes = [n if k == "q" else np.size(getattr(o, a)) for o, a, k in fields]
+
+    def add_actuator_delay(self, extra: int) -> None:
+        """``extra`` more periods of actuator delay (through exact channels when the layer is ideal), the new
+        slots holding the command of the current state: at an equilibrium the equilibrium stays one."""
+        s, z = self.sim, self.get()
+        self.step_map(z)
+        u = self.command
+        self.set(z)
+        if not self.sensed:  # the ideal measurement is the plant's own at this state
+            s.sensors = SensorLayer.exact(s.plant.robot.n, s.env.m, s.dt)
+            self.q_m, self.F_m = s.plant.measure()
+            self.sensed = True
+        s.sensors.actuator.add_delay(extra, u)
+        self.enumerate()
+
+    def rest_drive(self) -> None:
+        """Put the actuator (delay line, lag, rate limiter) at rest at the command of the current state, as if it
+        had been applying it for long (no-op without one)."""
+        act = self.sim.sensors.actuator
+        if act is None:
+            return
+        z = self.get()
+        self.step_map(z)
+        u = self.command
+        self.set(z)
+        act.reset(u)
 
     def freeze(self) -> None:
         """Weights back to zero, robust gains and learning rates to zero; the state is kept."""
@@ -167,13 +221,29 @@ class _Loop:
         """One control period from the state after the observer's update, by the loop's own steps."""
         s = self.sim
         plant, obs = s.plant, s.observer
+        if self.sensed:
+            self._sensed_period()
+            return
         q, F_e = plant.measure()
         q_hat, v_hat = obs.estimate(q)
         p = s.control(0, 0.0, q, F_e, q_hat, v_hat, self.ref, self.limit)
         obs.predict(q, p.tau, p.tau_e, p.terms)
         plant.step(p.tau, s.dt)
+        self.command = p.tau
         q1, _ = plant.measure()
         obs.update(q1)
+
+    def _sensed_period(self) -> None:
+        """The period of :meth:`Simulation.sensed_period`, from the held measurement to the next one."""
+        s = self.sim
+        plant, robot = s.plant, s.plant.robot
+        q_hat, v_hat = s.observer.estimate(self.q_m)
+        theta = plant.q.copy() if robot.nq == robot.n else robot.chart(plant.q)
+        p = s.act(0, 0.0, self.q_m, self.F_m, q_hat, v_hat, theta, self.ref, self.limit)
+        self.command = p.tau_cmd if self.limit is None else self.limit(0.0, p.tau_cmd)
+        q1, F1 = plant.measure()
+        _, _, self.q_m, self.F_m = s.sense(1, q1, F1)  # k > 0: the layer carries on from its state
+        s.observer.update(self.q_m)
 
     def step_map(self, state) -> list[np.ndarray]:
         self.set(state)
@@ -245,6 +315,13 @@ def linearise(loop: _Loop, eps: float = 1e-7) -> np.ndarray:
     return A
 
 
+def margin_text(d: int) -> str:
+    """A delay margin as the reports write it: "3 periods", "at least 20 periods", "none" for -1."""
+    if d < 0:
+        return "none (unstable without extra delay)"
+    return ("at least " if d >= MAX_DELAY_MARGIN else "") + (f"{d} period" + ("" if d == 1 else "s"))
+
+
 def radius_text(x: float) -> str:
     """A spectral radius as the reports write it (6 decimals; a huge one in exponent form)."""
     return f"{x:.6f}" if x < 1e6 else f"{x:.3g}"
@@ -263,11 +340,10 @@ def _dominant_joints(loop: _Loop, vec: np.ndarray, names: list[str], share: floa
     return [names[i] for i in order if w[i] >= share] or [names[order[0]]]
 
 
-def _free_space(sim: Simulation) -> tuple[float, list[float]]:
-    """(radius without the neutral modes, |lambda| of the neutral modes) at q0 in free space."""
-    loop = _Loop(sim, contact=False)
-    loop.freeze()
-    A = linearise(loop)
+def _free_space(loop: _Loop, sim: Simulation, A: Optional[np.ndarray] = None) -> tuple[float, list[float]]:
+    """(radius without the neutral modes, |lambda| of the neutral modes) of a free-space loop at its state
+    (of the map ``A`` if given, else of the loop's linearisation)."""
+    A = linearise(loop) if A is None else A
     if not np.all(np.isfinite(A)):
         return np.inf, []
     lam, V = np.linalg.eig(A)
@@ -286,12 +362,78 @@ def _free_space(sim: Simulation) -> tuple[float, list[float]]:
     return (float(rest.max()) if rest.size else 0.0), [float(abs(lam[i])) for i in neutral_idx]
 
 
-def check_stability(sim: Simulation, t_settle: float = 2.0) -> StabilityReport:
+def _free_loop(sim: Simulation) -> _Loop:
+    """The frozen loop at q0 in free space, its drive at rest at its command there."""
+    loop = _Loop(sim, contact=False)
+    loop.freeze()
+    loop.rest_drive()
+    return loop
+
+
+def _contact_radius(loop: _Loop, A: Optional[np.ndarray] = None) -> tuple[float, np.ndarray]:
+    """(max |lambda|, its eigenvector) of the loop at its state (of the map ``A`` if given); inf when the map is
+    not finite."""
+    A = linearise(loop) if A is None else A
+    lam, V = np.linalg.eig(A) if np.all(np.isfinite(A)) else (np.array([np.inf]), np.ones((len(A), 1)))
+    i = int(np.argmax(np.abs(lam)))
+    return float(np.abs(lam[i])), V[:, i]
+
+
+def longer_delay(loop: _Loop, A: np.ndarray, extra: int) -> np.ndarray:
+    """The map ``A`` of ``loop`` (whose actuator delay line holds L >= 1 commands) with ``extra`` more periods of
+    actuator delay.
+
+    A delay line is a shift register: each period its values move one place, the first (next out) drives the
+    actuator and the command enters last; nothing else reads them. So the loop's blocks are those of the first
+    row's columns and of the last row's rows, and the map for L + extra rows is assembled from them exactly
+    (what linearising the longer line numerically gives, up to rounding; a test checks it).
+    """
+    line = loop.sim.sensors.actuator.delay_line
+    i = next(k for k, (owner, _, _) in enumerate(loop.fields) if owner is line)
+    o, L = int(sum(loop.sizes[:i])), line.periods
+    n = loop.sizes[i] // L
+    dim = len(A)
+    L2, N = L + extra, dim + extra * n
+    rest_old = np.r_[0:o, o + L * n:dim]
+    rest_new = np.r_[0:o, o + L2 * n:N]
+    first = np.arange(o, o + n)  # the next out, at the same place in both
+    last_old, last_new = first + (L - 1) * n, first + (L2 - 1) * n
+    B = np.zeros((N, N))
+    B[np.ix_(rest_new, rest_new)] = A[np.ix_(rest_old, rest_old)]
+    B[np.ix_(rest_new, first)] = A[np.ix_(rest_old, first)]
+    B[np.ix_(last_new, rest_new)] = A[np.ix_(last_old, rest_old)]  # the command
+    B[np.ix_(last_new, first)] = A[np.ix_(last_old, first)]
+    for r in range(L2 - 1):  # row r takes row r + 1's value
+        B[o + r * n:o + (r + 1) * n, o + (r + 1) * n:o + (r + 2) * n] = np.eye(n)
+    return B
+
+
+def delay_margin(contact: _Loop, free: _Loop, sim: Simulation, most: int = MAX_DELAY_MARGIN) -> int:
+    """The largest d <= ``most`` such that the loop is stable in contact and in free space with every extra
+    actuator delay of 0 to d periods, given that it is stable with none (``most`` when it is at ``most``).
+
+    Each loop gets one more period of actuator delay in place, its new slot holding the command at the loop's
+    point (a pure delay does not move an equilibrium), and is linearised again; the longer delays' maps follow
+    from that one (:func:`longer_delay`). The search stops at the first unstable d.
+    """
+    contact.add_actuator_delay(1)
+    free.add_actuator_delay(1)
+    A_c, A_f = linearise(contact), linearise(free)
+    for d in range(1, most + 1):
+        if not _contact_radius(contact, longer_delay(contact, A_c, d - 1))[0] < 1.0:
+            return d - 1
+        if not _free_space(free, sim, longer_delay(free, A_f, d - 1))[0] < 1.0:
+            return d - 1
+    return most
+
+
+def check_stability(sim: Simulation, t_settle: float = 2.0, margin: bool = True) -> StabilityReport:
     """Linearise ``sim``'s closed loop in contact and in free space (see the module doc).
 
     The in-contact point: the loop (with its robust terms and learning) runs t_settle [s]
     with the held references; then, frozen, Newton's method on the period map finds the
-    equilibrium nearby.
+    equilibrium nearby. With ``margin`` the report's ``delay_margin_periods`` is searched
+    (:func:`delay_margin`; -1 when the loop is unstable without extra delay); else it is None.
     """
     loop = _Loop(sim, contact=True)
     finite, t_used = loop.settle(t_settle)
@@ -299,16 +441,15 @@ def check_stability(sim: Simulation, t_settle: float = 2.0) -> StabilityReport:
     settled = finite and loop.equilibrium()
     note = "" if settled else ("the loop diverged while settling" if not finite
                                else "no equilibrium found near where the loop settled")
-    A = linearise(loop)
-    lam, V = np.linalg.eig(A) if np.all(np.isfinite(A)) else (np.array([np.inf]), np.ones((len(A), 1)))
-    i = int(np.argmax(np.abs(lam)))
-    radius = float(np.abs(lam[i]))
-    joints = _dominant_joints(loop, V[:, i], sim.plant.robot.joint_names) if np.isfinite(radius) else []
+    radius, vec = _contact_radius(loop)
+    joints = _dominant_joints(loop, vec, sim.plant.robot.joint_names) if np.isfinite(radius) else []
     q, F_e = loop.sim.plant.measure()
     F = loop.sim.env.force(F_e)
-    free, neutral = _free_space(sim)
+    free_loop = _free_loop(sim)
+    free, neutral = _free_space(free_loop, sim)
     stable = bool(radius < 1.0 and free < 1.0 and settled)
     if not settled and radius < 1.0:
         note += "; counted as unstable"
+    dm = None if not margin else (delay_margin(loop, free_loop, sim) if stable else -1)
     return StabilityReport(radius, stable, joints, free, neutral, settled, t_used,
-                           [float(x) for x in F], note)
+                           [float(x) for x in F], note, dm)

@@ -50,6 +50,42 @@ class Actuator:
         self._par = np.array([self._hi, self.grid.step])  # the kernel's (rate bounds [N m], steps)
         self._flags = LAG * self.lag.active + RATE * self._rate_on
 
+    @property
+    def delay(self) -> int:
+        """The delay [periods]."""
+        return self._line.periods
+
+    @property
+    def delay_line(self) -> DelayLine:
+        """The command's delay line (its ``values``: the commands waiting, next out first)."""
+        return self._line
+
+    @property
+    def rate_memory(self) -> np.ndarray:
+        """The rate limiter's previous output [N m] (a copy)."""
+        return self._prev.copy()
+
+    @rate_memory.setter
+    def rate_memory(self, tau: np.ndarray) -> None:
+        self._prev[...] = tau
+
+    def deterministic(self) -> "Actuator":
+        """A fresh drive of the same delay, lag, rate limit and ripple, without the rounding to a resolution."""
+        return Actuator(self.delay, self.lag.cutoff_hz, 0.0, self.rate_limit, self.ripple, self.ripple_periods,
+                        self.lag.dt, n=self.ripple.shape[0])
+
+    def add_delay(self, extra: int, fill: np.ndarray) -> None:
+        """Lengthen the delay by ``extra`` periods; the new slots hold ``fill`` [N m] and come out first."""
+        rows = np.broadcast_to(np.asarray(fill, dtype=float), (int(extra),) + self._prev.shape)
+        self._line.values = np.concatenate([rows, self._line.values])
+
+    def carried_state(self) -> list[tuple[object, str]]:
+        """(owner, attribute) of each value carried from one period to the next: the delay line's, the lag's
+        state and the rate limiter's memory (those that are on)."""
+        out = [(self._line, "values")] if self._line.periods else []
+        out += [(self.lag, "state")] if self.lag.active else []
+        return out + ([(self, "rate_memory")] if self._rate_on else [])
+
     def reset(self, tau0: np.ndarray | None = None) -> None:
         """Start from a drive at rest at ``tau0`` [N m] (zeros when None): delay, lag and rate limiter."""
         t = np.zeros(self._prev.shape) if tau0 is None else np.asarray(tau0, dtype=float)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, DimensionError
 
 __all__ = ["DelayLine"]
 
@@ -15,6 +15,7 @@ class DelayLine:
     ``push(x)`` returns the value pushed ``periods`` calls earlier (``x0`` until then) as an array the
     line no longer holds (the caller's to keep or change), and keeps a copy of ``x`` (``push(x, owned=True)``
     keeps ``x`` itself: for a caller that will not touch it again). With ``periods = 0`` it returns ``x``.
+    ``values`` is the line's contents, next out first (what the stability check linearises).
     """
 
     def __init__(self, periods: int, x0: np.ndarray):
@@ -44,3 +45,20 @@ class DelayLine:
         self._ring[i] = x if owned else np.array(x, dtype=float)
         self._i = i + 1 if i + 1 < self.periods else 0
         return out
+
+    @property
+    def values(self) -> np.ndarray:
+        """The values held, next out first: (periods, *shape) (a copy)."""
+        rows = self._ring[self._i:] + self._ring[:self._i]
+        return np.array(rows, dtype=float).reshape((self.periods,) + self._x0.shape)
+
+    @values.setter
+    def values(self, rows) -> None:
+        """Hold ``rows`` (k, *shape), next out first: the line becomes k periods long."""
+        rows = np.array(rows, dtype=float)
+        if rows.ndim != self._x0.ndim + 1 or rows.shape[1:] != self._x0.shape:
+            raise DimensionError(f"delay line: values of shape {rows.shape}, expected (periods, "
+                                 f"{', '.join(map(str, self._x0.shape))})")
+        self.periods = rows.shape[0]
+        self._ring = [r.copy() for r in rows]
+        self._i = 0

@@ -35,6 +35,15 @@ class Encoder:
         """The number of joints (DOF of the chart)."""
         return self.bias.shape[0]
 
+    def deterministic(self) -> "Encoder":
+        """A fresh encoder of the same bias and delay, without noise and quantisation."""
+        zero = np.zeros(self.n)
+        return Encoder(zero, zero, self.bias, self._line.periods, None, n=self.n)
+
+    def carried_state(self) -> list[tuple[object, str]]:
+        """(owner, attribute) of each value carried from one period to the next: the delay line's."""
+        return [(self._line, "values")] if self._line.periods else []
+
     def reset(self, theta0: np.ndarray) -> None:
         """Fill the delay with the noiseless reading of ``theta0`` (as if the arm had rested there)."""
         self._line.reset(self.grid.apply(np.asarray(theta0, dtype=float) + self.bias))

@@ -78,6 +78,18 @@ class ForceSensor:
         """True when ``measure`` needs ``JT_pinv`` or ``J`` (the joint_torque source with torque noise)."""
         return self._jt
 
+    def deterministic(self) -> "ForceSensor":
+        """A fresh sensor of the same source, bias, saturation, low-pass and delay, without noise, drift and
+        quantisation."""
+        return ForceSensor(0.0, self.bias, 0.0, 0.0, self.saturation, self.lag.cutoff_hz, self._line.periods,
+                           self.lag.dt, None, self.source, None, m=self._m)
+
+    def carried_state(self) -> list[tuple[object, str]]:
+        """(owner, attribute) of each value carried from one period to the next: the low-pass state and the
+        delay line's (the drift's random walk aside)."""
+        out = [(self.lag, "state")] if self.lag.active else []
+        return out + ([(self._line, "values")] if self._line.periods else [])
+
     def reset(self, F0: np.ndarray | None = None) -> None:
         """Zero the drift; set the filter and the delay to the noiseless reading of ``F0`` (zeros when None)."""
         f = self.bias + (0.0 if F0 is None else np.asarray(F0, dtype=float))

@@ -90,6 +90,28 @@ class SensorLayer:
             raise ConfigError(f"sensors.{exc}") from None
         return cls(encoder, force, actuator, needs_jacobian=force.needs_jacobian)
 
+    @classmethod
+    def exact(cls, n: int, m: int, dt: float) -> "SensorLayer":
+        """Channels that change nothing (no bias, noise, filter or delay) for n joints and m force components at
+        the period dt [s]: the ideal layer's measurement, through the layer (so a delay can be added to it)."""
+        return cls(Encoder(0.0, 0.0, 0.0, 0, None, n=n),
+                   ForceSensor(0.0, 0.0, 0.0, 0.0, None, None, 0, float(dt), None, m=m),
+                   Actuator(0, None, 0.0, None, 0.0, dt=float(dt), n=n))
+
+    def deterministic(self) -> "SensorLayer":
+        """A fresh copy without noise, drift and quantisation (bias, saturation, ripple, filters, lags, the rate
+        limit and delays kept): the layer the stability check linearises. The ideal layer is its own."""
+        if self.ideal:
+            return self
+        return SensorLayer(self.encoder.deterministic(), self.force.deterministic(), self.actuator.deterministic())
+
+    def carried_state(self) -> list[tuple[object, str]]:
+        """(owner, attribute) of each value the channels carry from one period to the next (delay lines, filter
+        and lag states, the rate limiter's memory), each an array; none for the ideal layer."""
+        if self.ideal:
+            return []
+        return self.encoder.carried_state() + self.force.carried_state() + self.actuator.carried_state()
+
     def reset(self, theta0: np.ndarray, F0: np.ndarray) -> None:
         """Back to the start: every delay line holds the initial reading of theta0 [rad or m] and F0 [N], the
         actuator at rest (zero torque)."""

@@ -42,6 +42,11 @@ class FirstOrderLag:
         """The filter's value y[k] (an array the compiled channels advance in place, as ``step`` does)."""
         return self._y
 
+    @state.setter
+    def state(self, y: np.ndarray) -> None:
+        """Set y[k] (copied into the state array, which keeps its identity)."""
+        self._y[...] = y
+
     def reset(self, y0: np.ndarray | None = None) -> None:
         """Set the state to ``y0`` (the constructor's when None)."""
         if y0 is not None:
