@@ -217,7 +217,7 @@ def _stability_warning(sim) -> None:
     """One line on stderr if the linearised loop is unstable (see hpf_pin.stability)."""
     from .stability import check_stability, radius_text
 
-    rep = check_stability(sim)
+    rep = check_stability(sim, margin=False)
     if not rep.stable:
         where = f"; dominant mode on {', '.join(rep.dominant_joints)}" if rep.dominant_joints else ""
         why = f" ({rep.note})" if rep.note else ""

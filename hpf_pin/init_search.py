@@ -139,7 +139,7 @@ def evaluate(result: InitResult, variant: Variant, full: bool = False) -> Trial:
 
     start = time.perf_counter()
     sim = build_scenario(parse_config(result.data, Path.cwd(), source=f"hpf-pin init {result.robot}"))
-    rep = check_stability(sim)
+    rep = check_stability(sim, margin=False)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", HpfPinWarning)
         res = sim.run(duration=sim.duration if full else min(T_TRIAL, sim.duration))

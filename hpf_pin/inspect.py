@@ -6,7 +6,7 @@ from typing import Optional, TextIO
 
 import numpy as np
 
-from .stability import check_stability
+from .stability import check_stability, margin_text
 from .text import plural
 
 __all__ = ["inspect_scenario"]
@@ -83,6 +83,8 @@ def _print(rep: dict, sim, stream: TextIO) -> None:
         dom = ", ".join(rep["dominant_joints"])
         P(f"  verdict: {verdict}" + (f"; dominant mode on {dom}" if dom else "") +
           (f" ({rep['note']})" if rep["note"] else ""))
+        if rep.get("delay_margin_periods") is not None:
+            P(f"  delay margin: {margin_text(rep['delay_margin_periods'])}")
 
 
 def _short(v) -> str:

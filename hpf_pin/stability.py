@@ -316,10 +316,11 @@ def linearise(loop: _Loop, eps: float = 1e-7) -> np.ndarray:
 
 
 def margin_text(d: int) -> str:
-    """A delay margin as the reports write it: "3 periods", "at least 20 periods", "none" for -1."""
+    """A delay margin as the reports write it: "3 periods of extra actuator delay", "at least 20 ...", and
+    "-1 (unstable without extra actuator delay)"."""
     if d < 0:
-        return "none (unstable without extra delay)"
-    return ("at least " if d >= MAX_DELAY_MARGIN else "") + (f"{d} period" + ("" if d == 1 else "s"))
+        return f"{d} (unstable without extra actuator delay)"
+    return ("at least " if d >= MAX_DELAY_MARGIN else "") + f"{d} period{'' if d == 1 else 's'} of extra actuator delay"
 
 
 def radius_text(x: float) -> str:
