@@ -5,7 +5,16 @@ observer, model terms, controller) maps the state z_k to z_k+1, with
 
     z = (q, v) of the plant and the observer's state (e.g. the NNO's x^1, x^2)
 
-(plus any controller state, such as an integrator). The map is linearised numerically
+(plus any controller state, such as an integrator), and, with a ``sensors:`` section, the
+values the sensor layer carries from one period to the next: the delay lines of the
+encoders, the force sensor and the actuator (each value waiting in them), the force
+sensor's low-pass state, the actuator's lag state and its rate limiter's previous output
+(inert while the limiter is not saturated, as at an equilibrium), and the measurement
+(q_m, F_m) the observer has seen, held for the next period's controller. The period goes
+through the layer as a run's does (``Simulation.sense`` and ``Simulation.act``), with
+noise, drift and quantisation off (``SensorLayer.deterministic``); bias, saturation,
+ripple, filters and delays stay. Without the section the map and its numbers are those of
+the plant, observer and controller alone. The map is linearised numerically
 by central differences in tangent coordinates (``pin.integrate`` / ``pin.difference``
 for configurations), so that coupled modes across joints, the observer-controller
 interaction and the discretisation are all seen. Its spectral radius below 1 means
@@ -29,7 +38,16 @@ Two operating points:
   Those s eigenvalues are reported apart and do not count as unstable.
 
 "Stable" means a radius below 1 in contact and no free-space mode above 1 other than
-the neutral ones.
+the neutral ones. In free space the actuator starts at rest at its command at q0 (not
+from zero torque, which a rate limiter would hold saturated).
+
+**Delay margin** (``delay_margin_periods``): the largest d such that the loop stays
+stable, in contact and in free space, with every extra actuator delay of 0 to d periods
+added to the layer's own (to an ideal layer, through exact channels), searched up to
+MAX_DELAY_MARGIN = 20 and reported as 20 when it is at least that; -1 when the loop is
+unstable without extra delay, so that margin + 1 is always the smallest extra delay found
+unstable. A pure delay does not move the equilibrium: the same point is used, the delay
+line lengthened and filled with the command there.
 """
 
 from __future__ import annotations
