@@ -398,6 +398,11 @@ def _contact_radius(loop: _Loop, A: Optional[np.ndarray] = None) -> tuple[float,
     return float(np.abs(lam[i])), V[:, i]
 
 
+def _radius(A: np.ndarray) -> float:
+    """max |lambda| of A; inf when A is not finite."""
+    return float(np.abs(np.linalg.eigvals(A)).max()) if np.all(np.isfinite(A)) else np.inf
+
+
 def longer_delay(loop: _Loop, A: np.ndarray, extra: int) -> np.ndarray:
     """The map ``A`` of ``loop`` (whose actuator delay line holds L >= 1 commands) with ``extra`` more periods of
     actuator delay.
@@ -439,7 +444,7 @@ def delay_margin(contact: _Loop, free: _Loop, sim: Simulation, most: int = MAX_D
     free.add_actuator_delay(1)
     A_c, A_f = linearise(contact), linearise(free)
     for d in range(1, most + 1):
-        if not _contact_radius(contact, longer_delay(contact, A_c, d - 1))[0] < 1.0:
+        if not _radius(longer_delay(contact, A_c, d - 1)) < 1.0:
             return d - 1
         if not _free_space(free, sim, longer_delay(free, A_f, d - 1))[0] < 1.0:
             return d - 1
