@@ -352,7 +352,11 @@ class ForceSensorConfig(Strict):
 
 
 class ActuatorConfig(Strict):
-    """From tau_cmd to the applied tau: delay -> first-order lag -> rate limit -> resolution -> ripple."""
+    """From tau_cmd to the applied tau: delay -> first-order lag -> rate limit -> resolution -> ripple.
+
+    ``adds_gravity``: the arm compensates its own gravity, as Franka's (libfranka's ``Torques`` are "desired
+    torques without gravity and friction"): the drive's chain acts on tau_cmd - G0(q_m), the controller's own
+    gravity term, and the arm adds G(q) of its actual model at the true q after it."""
 
     delay: Delay = 0  # 0: the torque computed at period k acts during period k
     bandwidth: Optional[Num] = Field(None, gt=0)  # first-order lag cutoff [Hz]; none: no lag
@@ -360,6 +364,7 @@ class ActuatorConfig(Strict):
     rate_limit: Optional[PerJointPositive] = None  # [N m/s]; none: unbounded
     ripple: one_or_each("in [0, 1)") = 0.0  # fraction of the command, tau (1 + ripple sin(ripple_per_rev theta))
     ripple_per_rev: Count = Field(6, ge=1, le=10_000)  # ripple cycles per joint revolution
+    adds_gravity: bool = False  # the drive adds the arm's own G(q); the controller's G0(q_m) leaves the command
 
 
 #: (section, fields) of SensorsConfig holding one value per joint, or per task axis of the force

@@ -242,7 +242,10 @@ class Simulation:
         the actuator's torque at the true joint values theta (its ``tau``), the observer's prediction and the
         plant's step."""
         p = self.control(k, t, q_m, F_m, q_hat, v_hat, ref, limit, v)
-        tau = self.sensors.actuate(p.tau, theta)
+        if self.sensors.adds_gravity:  # the arm's own gravity compensation, at its true q
+            tau = self.sensors.actuate(p.tau, theta, p.terms.G, self.plant.robot.gravity(self.plant.q))
+        else:
+            tau = self.sensors.actuate(p.tau, theta)
         self.observer.predict(q_m, p.tau, p.tau_e, p.terms)  # the command, never the applied tau
         self.plant.step(tau, self.dt)
         return p._replace(tau=tau)

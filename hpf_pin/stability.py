@@ -258,7 +258,8 @@ class _Loop:
         q_hat, v_hat = s.observer.estimate(self.q_m)
         theta = plant.q.copy() if robot.nq == robot.n else robot.chart(plant.q)
         p = s.act(0, 0.0, self.q_m, self.F_m, q_hat, v_hat, theta, self.ref, self.limit)
-        self.command = p.tau_cmd if self.limit is None else self.limit(0.0, p.tau_cmd)
+        self.command = s.sensors.drive_command(p.tau_cmd if self.limit is None else self.limit(0.0, p.tau_cmd),
+                                               p.terms.G)
         q1, F1 = plant.measure()
         _, _, self.q_m, self.F_m = s.sense(1, q1, F1)  # k > 0: the layer carries on from its state
         s.observer.update(self.q_m)

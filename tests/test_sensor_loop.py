@@ -225,3 +225,23 @@ def test_a_second_run_of_one_simulation_draws_the_same_noise():
     first, second = sim.run(), sim.run()
     for key in ("q_m", "F_m", "tau"):
         assert np.array_equal(first[key], second[key]), key
+
+
+def test_a_drive_that_adds_gravity_rate_limits_the_command_without_it():
+    """actuator.adds_gravity (Franka's interface): the chain acts on tau_cmd - G0(q_m) and the arm adds its own
+    G(q). The applied torque less the arm's G(q) changes by at most rate_limit dt per period and follows
+    tau_cmd - G0(q_m) (what the controller sent, less its gravity term) when the limit is wide."""
+    rate = 200.0  # [N m/s]
+    tight = _sim({"actuator": {"adds_gravity": True, "rate_limit": rate}}, duration=0.3)
+    res = tight.run()
+    G = np.array([tight.plant.robot.gravity(q) for q in res["q"]])
+    drive = res["tau"] - G  # what left the drive's chain
+    assert np.abs(np.diff(drive, axis=0)).max() <= rate * tight.dt * (1 + 1e-9)
+    assert np.abs(drive[0]).max() <= rate * tight.dt * (1 + 1e-9)  # from rest at zero: the arm holds itself
+    wide = _sim({"actuator": {"adds_gravity": True}}, duration=0.3)
+    res = wide.run()
+    G = np.array([wide.plant.robot.gravity(q) for q in res["q"]])
+    G0 = np.array([wide.nominal.gravity(q) for q in res["q_m"]])
+    assert np.allclose(res["tau"] - G, res["tau_cmd"] - G0, atol=1e-9)
+    assert not np.allclose(G, G0, atol=1.0)  # the nominal arm's gravity differs: the test can tell them apart
+    assert not wide.sensors.ideal and wide.sensors.adds_gravity

@@ -12,6 +12,8 @@
 #      (franka::limitRate). https://frankaemika.github.io/docs/control_parameters.html (Limits for FR3)
 #   S4 libfranka lowpass_filter.h: kDefaultCutoffFrequency = 100 Hz, the first-order filter Robot::control
 #      applies to commands by default. https://docs.ros.org/en/kinetic/api/libfranka/html/namespacemembers_vars.html
+#   S5 libfranka control_types.h, class franka::Torques: "Desired joint-level torques without gravity and
+#      friction": the robot adds its own gravity compensation. https://docs.ros.org/en/humble/p/libfranka/generated/classfranka_1_1Torques.html
 description: Franka FR3/Panda, 1 kHz FCI torque control, external wrench estimated from joint torque sensors
 simulation_dt: 0.001                 # [s] 1 kHz (S2)
 sensors:
@@ -35,3 +37,5 @@ sensors:
     bandwidth: 100.0                 # [Hz] libfranka's default command low-pass (S4)
     rate_limit: 1000.0               # [N m/s] kMaxTorqueRate (S3)
     resolution: 0.0
+    adds_gravity: true               # the command excludes gravity, which the arm adds itself (S5); the rate
+                                     #   limit and the low-pass act on the command without it (S3, S4)

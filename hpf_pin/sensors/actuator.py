@@ -26,7 +26,7 @@ class Actuator:
     """
 
     def __init__(self, delay: int, bandwidth_hz: float | None, resolution, rate_limit, ripple,
-                 ripple_periods: int = 6, dt: float | None = None, n: int | None = None):
+                 ripple_periods: int = 6, dt: float | None = None, n: int | None = None, adds_gravity: bool = False):
         if dt is None:
             raise ConfigError("actuator: dt (the control period [s]) is required")
         if isinstance(ripple_periods, bool) or not isinstance(ripple_periods, (int, np.integer)) \
@@ -40,6 +40,7 @@ class Actuator:
         if (np.abs(self.ripple) >= 1).any():
             raise ConfigError(f"actuator.ripple: {self.ripple.tolist()} must lie within (-1, 1) (a fraction)")
         self.ripple_periods = int(ripple_periods)
+        self.adds_gravity = bool(adds_gravity)  # the arm adds its own G(q) after the chain (see SensorLayer.actuate)
         self._rate_on = bool(np.isfinite(self.rate_limit).any())
         self._hi = self.rate_limit * float(dt)
         self._ripple_on = bool(self.ripple.any())
@@ -72,7 +73,7 @@ class Actuator:
     def deterministic(self) -> "Actuator":
         """A fresh drive of the same delay, lag, rate limit and ripple, without the rounding to a resolution."""
         return Actuator(self.delay, self.lag.cutoff_hz, 0.0, self.rate_limit, self.ripple, self.ripple_periods,
-                        self.lag.dt, n=self.ripple.shape[0])
+                        self.lag.dt, n=self.ripple.shape[0], adds_gravity=self.adds_gravity)
 
     def add_delay(self, extra: int, fill: np.ndarray) -> None:
         """Lengthen the delay by ``extra`` periods; the new slots hold ``fill`` [N m] and come out first."""

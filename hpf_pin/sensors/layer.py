@@ -85,7 +85,7 @@ class SensorLayer:
                                 int(fc.delay), dt, rngs["force"], fc.source,
                                 as_vector(fc.torque_noise_std, n, "force.torque_noise_std"), m=m)
             actuator = Actuator(int(ac.delay), ac.bandwidth, ac.resolution, ac.rate_limit, ac.ripple,
-                                int(ac.ripple_per_rev), dt, n=n)
+                                int(ac.ripple_per_rev), dt, n=n, adds_gravity=bool(ac.adds_gravity))
         except ConfigError as exc:
             raise ConfigError(f"sensors.{exc}") from None
         return cls(encoder, force, actuator, needs_jacobian=force.needs_jacobian)
@@ -130,8 +130,26 @@ class SensorLayer:
             return theta, F
         return self.encoder.measure(theta), self.force.measure(F, JT_pinv, J)
 
-    def actuate(self, tau_cmd: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        """The applied torque [N m] of the command tau_cmd at the true joint values theta (for the ripple)."""
+    @property
+    def adds_gravity(self) -> bool:
+        """True when the arm adds its own gravity torque after the drive (``sensors.actuator.adds_gravity``)."""
+        return self.actuator is not None and self.actuator.adds_gravity
+
+    def drive_command(self, tau_cmd: np.ndarray, G_model: Optional[np.ndarray] = None) -> np.ndarray:
+        """What enters the drive's chain [N m]: tau_cmd, less the controller's gravity term G_model = G0(q_m) when
+        the arm adds its own."""
+        return tau_cmd - G_model if self.adds_gravity else tau_cmd
+
+    def actuate(self, tau_cmd: np.ndarray, theta: np.ndarray, G_model: Optional[np.ndarray] = None,
+                G_arm: Optional[np.ndarray] = None) -> np.ndarray:
+        """The applied torque [N m] of the command tau_cmd at the true joint values theta (for the ripple).
+
+        When the arm adds its own gravity (:attr:`adds_gravity`), the chain acts on tau_cmd - G_model (the
+        controller's G0 at q_m) and the arm's G_arm (its actual G at the true q) is added after it, ripple-free."""
         if self.ideal:
             return tau_cmd
-        return self.actuator.apply(tau_cmd, theta)
+        if not self.actuator.adds_gravity:
+            return self.actuator.apply(tau_cmd, theta)
+        tau = self.actuator.apply(tau_cmd - G_model, theta)
+        tau += G_arm
+        return tau
