@@ -32,7 +32,9 @@ Two operating points:
 
 - **in contact**: the loop, as configured, runs with those references until it settles;
   then, frozen as above, Newton's method finds its equilibrium nearby, and it is
-  linearised there;
+  linearised there (a rate-limited drive that does not settle after the references' step
+  settles again with the force rising to its held value along a ramp over the first half
+  of the run: the step asks the drive for a jump it can only slew through);
 - **free space** at q0 (contact switched off): the mode along an unconstrained force
   direction is neutral (|lambda| = 1), since nothing feeds back the position along it.
   Those s eigenvalues are reported apart and do not count as unstable.
@@ -61,7 +63,7 @@ import pinocchio as pin
 
 from .sensors.layer import SensorLayer
 from .simulation import References, Simulation
-from .trajectories import Constant, VectorTrajectory
+from .trajectories import Constant, Ramp, VectorTrajectory
 
 __all__ = ["MAX_DELAY_MARGIN", "StabilityReport", "check_stability", "delay_margin", "linearise", "longer_delay",
            "margin_text", "radius_text"]
@@ -269,13 +271,36 @@ class _Loop:
         self.period()
         return self.get()
 
-    def settle(self, t_max: float) -> tuple[bool, float]:
-        """Run the loop for up to t_max [s]; False (and the last finite state) if it diverges."""
+    def rate_limited(self) -> bool:
+        """Whether the layer's drive has a torque rate limit."""
+        act = self.sim.sensors.actuator
+        return act is not None and bool(np.isfinite(act.rate_limit).any())
+
+    def _ramped_refs(self, t_max: float) -> References:
+        """The held references with the force rising from the scenario's F_d(0) to its held value along a ramp
+        over the first half of a settling run of t_max [s]."""
+        F0, F1 = self.sim.refs.force.value(0.0), self.refs.force.value(0.0)
+        ramp = VectorTrajectory([Ramp(float(a), float(b), 0.0, 0.5 * t_max) for a, b in zip(F0, F1)])
+        return References(force=ramp, position=self.refs.position, posture=self.refs.posture)
+
+    def settle(self, t_max: float, ramp: bool = False) -> tuple[bool, float]:
+        """Run the loop for up to t_max [s] (``ramp``: the force reference along :meth:`_ramped_refs`); False (and
+        the last finite state) if it diverges."""
         s = self.sim
         steps = int(round(t_max / s.dt))
         window = max(1, int(round(0.05 / s.dt)))
         last_good = self.get()
+        held = self.ref
+        try:
+            return self._settle(steps, window, last_good, self._ramped_refs(t_max) if ramp else None)
+        finally:
+            self.ref = held
+
+    def _settle(self, steps: int, window: int, last_good: list, refs: Optional[References]) -> tuple[bool, float]:
+        s = self.sim
         for k in range(steps):
+            if refs is not None:
+                self.ref = refs(k * s.dt)
             try:
                 self.period()
             except (np.linalg.LinAlgError, FloatingPointError):
@@ -452,6 +477,22 @@ def delay_margin(contact: _Loop, free: _Loop, sim: Simulation, most: int = MAX_D
     return most
 
 
+def _settled(sim: Simulation, t_settle: float) -> tuple[_Loop, bool, float, bool]:
+    """(the frozen in-contact loop, whether its settling run stayed finite, its length [s], whether an equilibrium
+    was found). A rate-limited drive that does not settle after the step of the held references settles again
+    with the force along a ramp (:meth:`_Loop.settle`): the step asks it for a jump it can only slew through."""
+    loop = _Loop(sim, contact=True)
+    finite, t_used = loop.settle(t_settle)
+    loop.freeze()
+    settled = finite and loop.equilibrium()
+    if not settled and loop.rate_limited():
+        loop = _Loop(sim, contact=True)
+        finite, t_used = loop.settle(t_settle, ramp=True)
+        loop.freeze()
+        settled = finite and loop.equilibrium()
+    return loop, finite, t_used, settled
+
+
 def check_stability(sim: Simulation, t_settle: float = 2.0, margin: bool = True) -> StabilityReport:
     """Linearise ``sim``'s closed loop in contact and in free space (see the module doc).
 
@@ -460,10 +501,7 @@ def check_stability(sim: Simulation, t_settle: float = 2.0, margin: bool = True)
     equilibrium nearby. With ``margin`` the report's ``delay_margin_periods`` is searched
     (:func:`delay_margin`; -1 when the loop is unstable without extra delay); else it is None.
     """
-    loop = _Loop(sim, contact=True)
-    finite, t_used = loop.settle(t_settle)
-    loop.freeze()
-    settled = finite and loop.equilibrium()
+    loop, finite, t_used, settled = _settled(sim, t_settle)
     note = "" if settled else ("the loop diverged while settling" if not finite
                                else "no equilibrium found near where the loop settled")
     radius, vec = _contact_radius(loop)
