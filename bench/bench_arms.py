@@ -12,7 +12,11 @@ An arm is ``NAME`` (a bundled robot), ``NAME:EE`` (with ``--ee EE``), or a URDF 
 (``PATH.urdf`` or ``PATH.urdf:EE``). The default list: the eight reference arms, finger_edu,
 the Allegro hand's finger, baxter's right arm, so100 and the two URDFs of tests/robots/.
 
-    PYTHONPATH=$PWD .venv/bin/python bench/bench_arms.py [--arms ARM ...] [--duration S] [--out DIR] [--json FILE]
+    PYTHONPATH=$PWD .venv/bin/python bench/bench_arms.py [--arms ARM ...] [--sensors PROFILE] [--duration S]
+        [--out DIR] [--json FILE]
+
+``--sensors PROFILE`` writes each scenario with `hpf-pin init ARM --sensors PROFILE` (the profile's sensors, drives
+and control period); the stability column then gives the delay margin too.
 
 Exit 0 when every arm meets the bounds or is refused, at most two are refused and none of the
 eight reference arms is; 1 otherwise.
@@ -126,13 +130,15 @@ def _final_force(cfg: Path, duration: Optional[float]) -> float:
     return float(np.linalg.norm(force.value(duration or c.simulation.duration)))
 
 
-def measure(spec: str, folder: Path, duration: Optional[float]) -> dict:
-    """Init, run and inspect one arm in ``folder``; the figures of its table row."""
+def measure(spec: str, folder: Path, duration: Optional[float], sensors: Optional[str] = None) -> dict:
+    """Init (with the sensor profile ``sensors``, if given), run and inspect one arm in ``folder``; the figures of
+    its table row."""
     robot, ee, label = parse_spec(spec)
     safe = re.sub(r"[^A-Za-z0-9_.+-]", "_", label)
     cfg, out = folder / f"{safe}.yaml", folder / safe
     row: dict = {"arm": label, "spec": spec, "config": str(cfg)}
-    code, said, err = _call(["init", robot, "--out", str(cfg), "--overwrite"] + (["--ee", ee] if ee else []))
+    extra = (["--ee", ee] if ee else []) + (["--sensors", sensors] if sensors else [])
+    code, said, err = _call(["init", robot, "--out", str(cfg), "--overwrite"] + extra)
     row.update(init_exit=code, init_said=said.strip(), init_warnings=[ln for ln in err.splitlines() if "warning" in ln])
     if code != 0:
         row["note"] = _said(err)
@@ -153,7 +159,7 @@ def measure_config(cfg: Path, out: Path, duration: Optional[float], row: Optiona
     code, text, err = _call(["inspect", "--json", str(cfg)])
     rep = json.loads(text) if code == 0 else {}
     row.update(stable=rep.get("stable"), spectral_radius=rep.get("spectral_radius"),
-               free_space_radius=rep.get("free_space_radius"))
+               free_space_radius=rep.get("free_space_radius"), delay_margin=rep.get("delay_margin_periods"))
     metrics = out / "metrics.json"
     if not metrics.is_file():
         row.setdefault("note", "no metrics.json")
@@ -237,8 +243,9 @@ def table(rows: list[dict]) -> str:
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         force = "-" if r.get("rms_force") is None else f"{r['rms_force']:.3g} N ({r['force_pct']:.2f} %)"
+        margin = "" if r.get("delay_margin") is None else f", delay margin {r['delay_margin']}"
         stable = "-" if r.get("stable") is None else (
-            f"{'yes' if r['stable'] else 'NO'} ({_f(r.get('spectral_radius'), '.5f')})")
+            f"{'yes' if r['stable'] else 'NO'} ({_f(r.get('spectral_radius'), '.5f')}{margin})")
         ok = "refused" if refused(r) else ("yes" if passes(r) else "NO")
         note = (r.get("note") or "").replace("|", "/")
         out.append(f"| {r['arm']} | {r.get('n', '-')} | {_f(r.get('F_d'), 'g', ' N')} | {r.get('limit_source', '-')} | "
@@ -250,6 +257,7 @@ def table(rows: list[dict]) -> str:
 def cli(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--arms", nargs="+", default=ARMS + MORE, help="NAME, NAME:EE, PATH.urdf or PATH.urdf:EE")
+    p.add_argument("--sensors", metavar="PROFILE", help="write each scenario with init --sensors PROFILE")
     p.add_argument("--duration", type=float, help="override the run length of the written configs [s]")
     p.add_argument("--out", help="keep the configs and runs here (default: a temporary folder)")
     p.add_argument("--json", help="also write every row's figures to this file")
@@ -257,7 +265,7 @@ def cli(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(args.out or tmp).resolve()
         folder.mkdir(parents=True, exist_ok=True)
-        rows = [measure(a, folder, args.duration) for a in args.arms]
+        rows = [measure(a, folder, args.duration, args.sensors) for a in args.arms]
     print(table(rows))
     ok, why = verdict(rows)
     print("\nall arms within the bounds or refused" if ok else f"\nFAILED: {why}")
