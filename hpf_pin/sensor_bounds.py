@@ -137,24 +137,18 @@ def force_mode_bound(fig: SensorFigures, budget: float = PHASE_FORCE) -> float:
 
 
 # ------------------------------------------------------------------ noise through an observer
-def _impulse(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: float, steps: int = 200_000) -> np.ndarray:
-    """The impulse response h[0] = D, h[k] = C A^(k-1) B of a stable discrete system, until it has died out."""
-    out, x = [D], B.copy()
-    peak = max(abs(D), float(np.abs(B).max()), 1e-300)
-    for _ in range(steps):
-        y = float(C @ x)
-        out.append(y)
-        peak = max(peak, abs(y))
-        if np.abs(x).max() < 1e-13 * peak:
-            break
-        x = A @ x
-    return np.array(out)
-
-
-def _gains(h: np.ndarray) -> tuple[float, float]:
-    """(std of the output, std of its change per period) for unit white input, from the impulse response."""
-    dh = np.diff(np.concatenate([[0.0], h]))
-    return float(np.sqrt(np.sum(h * h))), float(np.sqrt(np.sum(dh * dh)))
+def _noise_gains(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: float) -> tuple[float, float]:
+    """(std of y, std of its change per period) of x' = A x + B u, y = C x + D u (A stable) under unit white u,
+    from the discrete Lyapunov equation of the system and of the one that also holds the previous y."""
+    n = len(A)
+    A2 = np.zeros((n + 1, n + 1))
+    A2[:n, :n], A2[n, :n] = A, C
+    B2, C2 = np.append(B, D), np.append(C, -1.0)  # the held y_prev; the change y - y_prev
+    m = n + 1  # P = A2 P A2^T + B2 B2^T, as (I - A2 (x) A2) vec(P) = vec(B2 B2^T)
+    P = np.linalg.solve(np.eye(m * m) - np.kron(A2, A2), np.outer(B2, B2).ravel()).reshape(m, m)
+    var = float(C @ P[:n, :n] @ C) + D * D
+    dvar = float(C2 @ P @ C2) + D * D
+    return math.sqrt(max(var, 0.0)), math.sqrt(max(dvar, 0.0))
 
 
 def nno_noise(w: float, dt: float, zeta: float, source: str = "q") -> tuple[float, float]:
@@ -165,8 +159,7 @@ def nno_noise(w: float, dt: float, zeta: float, source: str = "q") -> tuple[floa
     A = np.array([[1.0 - dt * dt * K2, dt * (1.0 - dt * K1)], [-dt * K2, 1.0 - dt * K1]])
     B = np.array([dt * dt * K2, dt * K2]) if source == "q" else np.array([dt * dt, dt])
     C = np.array([0.0, 1.0])
-    h = _impulse(A, B, C @ A, float(C @ B))  # v^ after the update of period k
-    return _gains(h)
+    return _noise_gains(A, B, C @ A, float(C @ B))  # v^ after the update of period k
 
 
 def fd_noise(w: float, dt: float) -> tuple[float, float]:
@@ -176,7 +169,7 @@ def fd_noise(w: float, dt: float) -> tuple[float, float]:
     A = np.array([[0.0, 0.0], [-a / dt, 1.0 - a]])  # state (q[k-1], v^[k-1])
     B = np.array([1.0, a / dt])
     C = np.array([-a / dt, 1.0 - a])
-    return _gains(_impulse(A, B, C, a / dt))
+    return _noise_gains(A, B, C, a / dt)
 
 
 def nno_lag(w: float, zeta: float) -> float:
