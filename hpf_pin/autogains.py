@@ -19,7 +19,13 @@ The formulas and their reasons are in docs/gains.md; in short:
   their boundary layers make the slope inside the layer a fraction of the linear gain
   (phi_c = rho_c / (SLOPE w_d M0_ii), phi_o = rho_o / (SLOPE K2));
 - RBF ranges: q over the URDF's position limits (within q0 +- pi), v over +- the URDF's
-  velocity limits.
+  velocity limits;
+- the finite difference's ``cutoff``: w_c / (2 pi) with w_c = C_O / dt;
+- with a ``sensors:`` section, each of these within the bounds of :mod:`hpf_pin.sensor_bounds`: the
+  encoder's noise bounds w_o and w_c, the delays and lags (with the observer's lag) the loops'
+  crossover w_L (w_d = min(C_D / dt, w_L / 2), K_fp and K_pp <= w_L - w_d), the force reading the
+  force mode, the rate limit the noise-driven torque change, and the noise widens the boundary
+  layers; exact sensors change nothing.
 """
 
 from __future__ import annotations

@@ -34,6 +34,10 @@ failed first (:data:`REMEDIES`):
   mostly the nominal model's, so it shrinks relative to a larger F_d), the learning rates,
   a lower observer bandwidth, the next q0.
 
+With a sensor profile (``init --sensors``) the check runs through its layer, and a force or a
+position error tries a faster observer first (SENSOR_REMEDIES): where the delays bound the
+loops, the observer's lag is part of the bound (hpf_pin.sensor_bounds.loop_crossover).
+
 The search is deterministic: every candidate comes from the seeded generator.
 """
 
