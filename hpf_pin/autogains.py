@@ -58,6 +58,7 @@ class AutoGains(dict):
         super().__init__(*a, **kw)
         self.why: dict[str, str] = {}
         self.static_gain = np.zeros(0)  # w_d Lambda_F K_fp / k per force direction [-]
+        self.crossover = float("inf")  # the sensors' bound w_L on the loops' crossover w_d + K_fp [rad/s]
 
 
 def effort_limits(robot, q0: np.ndarray) -> np.ndarray:
@@ -161,6 +162,7 @@ def _observer_and_crossover(g: AutoGains, fig, M0, J, env, tau_max, w_max: float
     cutoff = sb.fd_cutoff_bound(fig, w_max, accel)
     lag = observer_lag(observer, w_o, cutoff, fig.dt)
     w_L = sb.loop_crossover(fig, lag)
+    g.crossover = w_L
     g.why["bounds"] = (f"sensors: delays {fig.encoder_delay}/{fig.force_delay}/{fig.actuator_delay} periods "
                        f"(encoder/force/actuator), observer lag {lag * 1e3:.3g} ms, crossover bound w_L = {w_L:.4g} "
                        f"rad/s; noise bounds w_o <= {w_o:.4g} rad/s, FD w_c <= {cutoff:.4g} rad/s")

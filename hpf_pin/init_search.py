@@ -98,6 +98,7 @@ class Trial:
     limit: Optional[tuple]  # (joint, value, lower, upper) of the worst excursion
     seconds: float  # wall time of the check and the trial [s]
     static_gain: float = float("nan")  # the force loop's static gain over the surface stiffness [-]
+    crossover: float = float("inf")  # the bound the sensors put on the loops' crossover w_d + K_fp [rad/s]
     summary: str = ""  # the stability check's one-line summary
     failed: dict = field(default_factory=dict)  # bound -> excess (figure / bound, or 1 + how far)
     full_run: bool = False  # measured over the scenario's whole duration (else over T_TRIAL)
@@ -160,6 +161,7 @@ def evaluate(result: InitResult, variant: Variant, full: bool = False) -> Trial:
               float(np.min(gains.static_gain)) if gains is not None and len(gains.static_gain) else float("nan"),
               rep.summary())
     t.torque_unit = "N" if joint_units(sim.plant.robot)[j] == "m" else "N m"
+    t.crossover = float(gains.crossover) if gains is not None else float("inf")
     t.failed = _failures(t)
     return t
 
@@ -282,7 +284,10 @@ def _reason(best: Trial, trials: list) -> str:
     """Why no candidate passes: the best one's first failed bound, with the physics behind it."""
     bound = _primary(best)
     text = failure_text(best, bound)
-    if bound == "force" and np.isfinite(best.static_gain) and best.static_gain < 1.0:
+    if bound in ("force", "position") and np.isfinite(best.crossover):
+        text += (f"; the sensors' delays and lags bound the loops' crossover w_d + K_fp to {best.crossover:.3g} rad/s "
+                 "(docs/gains.md, gains for real sensors)")
+    elif bound == "force" and np.isfinite(best.static_gain) and best.static_gain < 1.0:
         text += (f"; its force loop's static gain is only {best.static_gain:.2g} x the surface stiffness: the tool's "
                  "task-space inertia along the normal is too light for the plane at this control period")
     elif bound == "torque":
