@@ -12,7 +12,8 @@
     hpf-pin inspect [CONFIG | ROBOT [--ee FRAME] [--target-force N]] [--json]
     hpf-pin view DIR [--html FILE [--overwrite]] [--zmq-url URL] [--fps N]
     hpf-pin serve [--host HOST]
-    hpf-pin init ROBOT [--ee FRAME] [--target-force N] [--sensors PROFILE] [--out FILE] [--overwrite] [--force]
+    hpf-pin init ROBOT [--ee FRAME] [--target-force N] [--sensors PROFILE] [--engine ENGINE] [--out FILE]
+                [--overwrite] [--force]
     hpf-pin robots [--json]
 
 Errors become one line on stderr and a non-zero exit: 2 for bad input (config, URDF,
@@ -285,16 +286,18 @@ def _add_robots_parser(sub) -> None:
     r.set_defaults(func=_cmd_robots)
 
 
-def _init_scenario(robot: str, ee=None, target_force=None, force: bool = False, say=print, sensors=None):
+def _init_scenario(robot: str, ee=None, target_force=None, force: bool = False, say=print, sensors=None,
+                   engine=None):
     """(InitResult, its built Simulation, the search) of `hpf-pin init ROBOT`: the candidate that passes init's
     check (hpf_pin.init_search), validated before anything is written; InitRefused when none does, unless
-    ``force`` (then the best one, marked as failing). ``sensors``: a sensor profile's name."""
+    ``force`` (then the best one, marked as failing). ``sensors``: a sensor profile's name; ``engine``: the
+    plant engine."""
     from .config import parse_config
     from .errors import InitRefused
     from .init_search import search_scenario
     from .scenario import build_scenario
 
-    found = search_scenario(robot, ee=ee, target_force=target_force, say=say, sensors=sensors)
+    found = search_scenario(robot, ee=ee, target_force=target_force, say=say, sensors=sensors, engine=engine)
     if not found.passes and not force:
         raise InitRefused(f"init {robot}: no scenario passes init's bounds ({len(found.trials)} candidates tried "
                           f"in {found.seconds:.0f} s): {found.reason()}; --force writes the best one anyway")
@@ -314,8 +317,11 @@ def _cmd_init(args) -> int:
         from .init_sensors import read
 
         read(args.sensors)
+    from .init_engine import read as read_engine
+
+    read_engine(args.engine)  # and one without its package
     result, sim, found = _init_scenario(args.robot, ee=args.ee, target_force=args.target_force, force=args.force,
-                                        sensors=args.sensors)
+                                        sensors=args.sensors, engine=args.engine)
     out = check_file(Path(args.out) if args.out else Path(f"{result.name}.yaml"), "--out", args.overwrite)
     write_config(result, out, overwrite=args.overwrite)
     locked = ", ".join(f"{k} = {v:g}" for k, v in result.locked.items()) or "none"
@@ -634,6 +640,8 @@ def _add_init(sub) -> None:
     n.add_argument("--sensors", metavar="PROFILE", help="measure and actuate as the sensor profile "
                    "configs/sensors/PROFILE.yaml says (franka, ur_eseries, ...), at its control period; the auto gains "
                    "take its delays, lags, noise and rate limit into account")
+    n.add_argument("--engine", metavar="ENGINE", help="the plant engine (default native); mujoco: "
+                   "the arm in MuJoCo on a compliant plate, needs the mujoco extra (docs/plants.md)")
     n.add_argument("--out", metavar="FILE", help="config file to write (default: ./<robot>_init.yaml: ur5_init.yaml "
                                                  "for ur5, arm_init.yaml for path/to/arm.urdf)")
     n.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")

@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from . import init_sensors
+from . import init_engine, init_sensors
 from .errors import ConfigError
 from .guards import MAX_URDF_BYTES, read_text, readable_file
 from .limits import FLOOR, RATIO_MAX, SIZE, V_RATIO_MAX, V_TIP, Limits, judge_limits, set_limits
@@ -1086,7 +1086,8 @@ def _command(f: dict) -> str:
     """The `hpf-pin init` command line that writes this scenario (--ee and --target-force where given)."""
     ee = f" --ee {f['tool']}" if f["ee_reason"] == "given with --ee" else ""
     force = f" --target-force {f['F_d']:g}" if f["force_why"] == "given with --target-force" else ""
-    return f"hpf-pin init {f['robot']}{ee}{force}{init_sensors.flag(f.get('profile'))}"
+    return (f"hpf-pin init {f['robot']}{ee}{force}{init_sensors.flag(f.get('profile'))}"
+            f"{init_engine.flag(f.get('engine', 'native'))}")
 
 
 def _comments(f: dict, data: dict) -> tuple[list[str], dict]:
@@ -1098,7 +1099,8 @@ def _comments(f: dict, data: dict) -> tuple[list[str], dict]:
         f"Written by `{_command(f)}` from {f['where']}. The tool ({f['tool']}) presses "
         f"{f['F_d']:g} N {push} on a plane {GAP * 100:g} cm from it at q0 (k = 1e4 N/m) while it tracks "
         f"{motion} on it. Observer and controller are the paper's NNO + HPFTC; their gains are `auto`, "
-        f"derived from the model when the scenario is built.{init_sensors.header(f.get('profile'))} Every other "
+        f"derived from the model when the scenario is built.{init_sensors.header(f.get('profile'))}"
+        f"{init_engine.header(f.get('engine', 'native'))} Every other "
         "value was chosen from the URDF at q0; the comments say how. Edit any of them.", LINE_WIDTH - 2)
     holds = ", ".join(f"{a}: {_n(F)} N" for a, F in f["F_axes"].items())
     no_limit = [n for n, g in zip(f["joints"], f["arm"].effort_given) if not g]
@@ -1138,22 +1140,24 @@ def _comments(f: dict, data: dict) -> tuple[list[str], dict]:
         "simulation.clip_torque": "limits are reported; set true to clip to them",
     })
     c.update(init_sensors.comments(f.get("profile")))
+    c.update(init_engine.comments(f.get("engine", "native")))
     return header, c
 
 
 def scenario_for(robot: str, ee: Optional[str] = None, target_force: Optional[float] = None,
-                 variant: Variant = Variant(), sensors: Optional[str] = None) -> InitResult:
+                 variant: Variant = Variant(), sensors: Optional[str] = None,
+                 engine: Optional[str] = None) -> InitResult:
     """A commented scenario for ``robot`` (an example-robot-data name or a URDF path).
 
     ``ee`` names the tool frame (default: chosen from the URDF); ``target_force`` [N]
     overrides the force target (it must be > 0 and at most what the arm can hold);
     ``variant``: what init's bounded search changed (hpf_pin.init_search); ``sensors``: a
-    sensor profile's name (hpf_pin.init_sensors).
+    sensor profile's name (hpf_pin.init_sensors); ``engine``: the plant engine (hpf_pin.init_engine).
     """
     profile = init_sensors.read(sensors)
     f = _choose(robot, ee, target_force, variant)
-    f["profile"] = profile
-    data = init_sensors.apply(_config(f), profile)
+    f["profile"], f["engine"] = profile, init_engine.read(engine)
+    data = init_engine.apply(init_sensors.apply(_config(f), profile), f["engine"])
     header, comments = _comments(f, data)
     pose, arm = f["pose"], f["arm"]
     notes = {"search_level": f["found"].level, "samples": f["found"].samples, "rank": f["found"].rank,

@@ -159,7 +159,7 @@ def evaluate(result: InitResult, variant: Variant, full: bool = False) -> Trial:
               float(ratio[k, j]), sim.plant.robot.joint_names[j], float(k * sim.dt), float(res.effort_limit[j]),
               steps, worst, time.perf_counter() - start,
               float(np.min(gains.static_gain)) if gains is not None and len(gains.static_gain) else float("nan"),
-              rep.summary())
+              summary=rep.summary())
     t.torque_unit = "N" if joint_units(sim.plant.robot)[j] == "m" else "N m"
     t.crossover = float(gains.crossover) if gains is not None else float("inf")
     t.failed = _failures(t)
@@ -369,10 +369,11 @@ def _next_move(best: Trial, dead: set, fixed_force: bool, table: dict = REMEDIES
     return None
 
 
-def _candidate(robot: str, ee, target_force, variant: Variant, sensors: Optional[str] = None) -> Trial:
+def _candidate(robot: str, ee, target_force, variant: Variant, sensors: Optional[str] = None,
+               engine: Optional[str] = None) -> Trial:
     """The candidate's trial; one that passes it is run again for its whole duration, which is what it is
     judged on then: the written scenario's own run is that run (the simulation is deterministic)."""
-    result = scenario_for(robot, ee=ee, target_force=target_force, variant=variant, sensors=sensors)
+    result = scenario_for(robot, ee=ee, target_force=target_force, variant=variant, sensors=sensors, engine=engine)
     t = evaluate(result, variant)
     if t.passes and float(result.data["simulation"]["duration"]) > T_TRIAL:
         t = evaluate(result, variant, full=True)
@@ -382,12 +383,13 @@ def _candidate(robot: str, ee, target_force, variant: Variant, sensors: Optional
 
 def search_scenario(robot: str, ee: Optional[str] = None, target_force: Optional[float] = None,
                     say: Callable[[str], None] = print, max_trials: int = MAX_TRIALS,
-                    sensors: Optional[str] = None) -> SearchResult:
+                    sensors: Optional[str] = None, engine: Optional[str] = None) -> SearchResult:
     """init's first candidate, checked; adapted by what failed (see the module doc) until one passes or
     ``max_trials`` candidates were tried. ``say`` gets one line per change. ``sensors`` names a sensor profile
-    (hpf_pin.init_sensors); its candidates are adapted by SENSOR_REMEDIES."""
+    (hpf_pin.init_sensors); its candidates are adapted by SENSOR_REMEDIES. ``engine`` names the plant engine
+    (hpf_pin.init_engine) the candidates are checked on."""
     start = time.perf_counter()
-    best = _candidate(robot, ee, target_force, Variant(), sensors)
+    best = _candidate(robot, ee, target_force, Variant(), sensors, engine)
     trials, changes, dead = [best], [], set()
     table = REMEDIES if sensors is None else SENSOR_REMEDIES
     while not best.passes and len(trials) < max_trials:
@@ -396,7 +398,7 @@ def search_scenario(robot: str, ee: Optional[str] = None, target_force: Optional
             break
         name, bound, variant = pick
         try:
-            t = _candidate(robot, ee, target_force, variant, sensors)
+            t = _candidate(robot, ee, target_force, variant, sensors, engine)
         except (LookupError, ConfigError):  # no further q0 candidate; a --target-force it cannot hold there
             dead.add((bound, name))
             continue
