@@ -100,3 +100,21 @@ def test_view_of_a_mujoco_run_draws_the_arm_the_surface_and_the_force_arrow(chro
     mujoco, native = shots["mujoco"], shots["native"]
     assert row_variation(mujoco) > 0.1 and warm_pixels(mujoco) > 100  # drawn: the joints and the red arrow
     assert np.mean(np.max(np.abs(mujoco - native), axis=2) > 0.1) < 0.01  # the native run's picture
+
+
+@pytest.mark.slow
+def test_bench_paper_times_the_mujoco_plant_beside_the_native_one(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    out = tmp_path / "bench.json"
+    subprocess.run([sys.executable, str(root / "bench" / "bench_paper.py"), "--config", "ur5_table.yaml",
+                    "--engines", "native", "mujoco", "--duration", "0.3", "--json", str(out)],
+                   check=True, capture_output=True, text=True, timeout=300)
+    records = json.loads(out.read_text())
+    assert [r["config"] for r in records] == ["ur5_table (native)", "ur5_table (mujoco)"]
+    for r in records:
+        assert r["steps"] == 300 and 0 < r["plant_us"] < r["step_us"]
