@@ -24,8 +24,8 @@ from .configio import deep_merge, format_errors, read_yaml_file
 from .errors import ConfigError
 from .guards import MAX_STEPS, MAX_SUBSTEPS, readable_file
 from .methods import ControllerConfig, ObserverConfig
-from .schema import Count, Flag, Gain, Matrix, Num, PositiveVec, Strict, Vec, Vec3, one_or_each
-from .sensor_profiles import with_profile
+from .schema import Count, Flag, Gain, Matrix, Num, PositiveVec, Strict, Vec, Vec3, number, one_or_each
+from .sensor_profiles import PROFILE_PERIOD, with_profile
 
 __all__ = [
     "ScenarioConfig",
@@ -268,9 +268,22 @@ class TaskConfig(Strict):
         return d
 
 
+def _period(v):
+    """A control period [s]; ``profile`` (the sensor profile's simulation_dt) is resolved before validation."""
+    if isinstance(v, str) and v == PROFILE_PERIOD:
+        raise ValueError(f"{PROFILE_PERIOD!r} (the sensor profile's simulation_dt) is resolved when a scenario with "
+                         "sensors.profile is parsed; here give a period [s]")
+    try:
+        return number(v)
+    except ValueError as exc:
+        if isinstance(v, str):
+            raise ValueError(f"{exc}; or {PROFILE_PERIOD!r}: the sensor profile's simulation_dt") from None
+        raise
+
+
 class SimulationConfig(Strict):
     duration: Num = Field(10.0, gt=0)  # [s]
-    dt: Num = Field(1e-3, gt=0)  # control period [s]
+    dt: Annotated[float, BeforeValidator(_period)] = Field(1e-3, gt=0)  # control period [s]; or 'profile' (above)
     settle_time: Num = Field(2.0, ge=0)  # metrics window starts here [s]
     controller_kinematics: Literal["actual", "nominal"] = "actual"  # ERRATA 12
     max_velocity: Num = Field(1e3, gt=0)  # divergence threshold [rad/s]

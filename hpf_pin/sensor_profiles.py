@@ -8,11 +8,12 @@ scenario's fields win, mappings merge recursively, lists and scalars replace. So
 The encoder resolution is one choice: a scenario giving ``counts_per_rev`` or ``step`` replaces
 the profile's resolution (its ``counts_per_rev``, ``step`` and ``prismatic_step``) whole.
 
-A profile file holds ``description`` (text), ``simulation_dt`` [s] (the arm's control period: a
-recommendation, never applied to a scenario; a run with the profile should set ``simulation.dt``
-to it) and ``sensors`` (fields of :class:`hpf_pin.config.SensorsConfig`, without ``profile`` and
-``seed``). Profiles are found in the ``configs/sensors`` folder of the source checkout, beside the
-presets (:data:`PROFILE_DIR`).
+A profile file holds ``description`` (text), ``simulation_dt`` [s] (the arm's control period) and
+``sensors`` (fields of :class:`hpf_pin.config.SensorsConfig`, without ``profile`` and ``seed``). The
+period applies only where a scenario asks for it: ``simulation.dt: profile`` is replaced, when the
+config is parsed, by the selected profile's ``simulation_dt``, so a sweep over ``sensors.profile`` runs
+each profile at its own period; any other ``simulation.dt`` stays as written. Profiles are found in the
+``configs/sensors`` folder of the source checkout, beside the presets (:data:`PROFILE_DIR`).
 """
 
 from __future__ import annotations
@@ -27,11 +28,12 @@ from .errors import ConfigError
 from .names import nearest_hint
 from .schema import number
 
-__all__ = ["PROFILE_DIR", "SensorProfile", "profile_names", "read_profile", "with_profile"]
+__all__ = ["PROFILE_DIR", "PROFILE_PERIOD", "SensorProfile", "profile_names", "read_profile", "with_profile"]
 
 PROFILE_DIR = Path(__file__).resolve().parent.parent / "configs" / "sensors"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,99}$")  # a file name inside PROFILE_DIR
 _KEYS = ("description", "simulation_dt", "sensors")
+PROFILE_PERIOD = "profile"  # simulation.dt: profile, the selected profile's simulation_dt
 _RESOLUTION = ("counts_per_rev", "step", "prismatic_step")  # one choice: the scenario's replaces the profile's
 
 
@@ -88,17 +90,35 @@ def read_profile(name: Any, field: str = "sensors.profile") -> SensorProfile:
 
 
 def with_profile(data: Any, source: str = "config") -> Any:
-    """A config mapping with its ``sensors.profile`` merged under its ``sensors`` section (``data``
-    itself, untouched, when it names no profile)."""
-    if not isinstance(data, dict) or not isinstance(data.get("sensors"), dict) or "profile" not in data["sensors"]:
+    """A config mapping with its ``sensors.profile`` merged under its ``sensors`` section and a
+    ``simulation.dt: profile`` replaced by that profile's ``simulation_dt`` (``data`` itself, untouched,
+    when it asks for neither). ConfigError for ``dt: profile`` without a profile, or with one that gives
+    no period."""
+    if not isinstance(data, dict):
         return data
-    own = data["sensors"]
-    if own["profile"] is None:
+    own = data.get("sensors")
+    profile = None
+    if isinstance(own, dict) and own.get("profile") is not None:
+        profile = read_profile(own["profile"], f"{source}: sensors.profile")
+        base = dict(profile.sensors)
+        jp_own = own.get("joint_position")
+        if isinstance(jp_own, dict) and isinstance(base.get("joint_position"), dict) and (
+                "counts_per_rev" in jp_own or "step" in jp_own):
+            base["joint_position"] = {k: v for k, v in base["joint_position"].items() if k not in _RESOLUTION}
+        data = {**data, "sensors": deep_merge(base, own)}
+    return _with_period(data, profile, source)
+
+
+def _with_period(data: dict, profile: SensorProfile | None, source: str) -> dict:
+    """``data`` with ``simulation.dt: profile`` replaced by ``profile``'s simulation_dt [s]."""
+    sim = data.get("simulation")
+    if not isinstance(sim, dict) or not (isinstance(sim.get("dt"), str) and sim["dt"] == PROFILE_PERIOD):
         return data
-    profile = read_profile(own["profile"], f"{source}: sensors.profile")
-    base = dict(profile.sensors)
-    jp_own = own.get("joint_position")
-    if isinstance(jp_own, dict) and isinstance(base.get("joint_position"), dict) and (
-            "counts_per_rev" in jp_own or "step" in jp_own):
-        base["joint_position"] = {k: v for k, v in base["joint_position"].items() if k not in _RESOLUTION}
-    return {**data, "sensors": deep_merge(base, own)}
+    if profile is None:
+        raise ConfigError(f"{source}: simulation.dt: {PROFILE_PERIOD!r}: the control period of the sensor profile, "
+                          "but the config selects none; give sensors.profile (one of "
+                          f"{', '.join(profile_names()) or 'none found'}) or a period [s]")
+    if profile.simulation_dt is None:
+        raise ConfigError(f"{source}: simulation.dt: {PROFILE_PERIOD!r}: sensor profile {profile.name!r} "
+                          f"({PROFILE_DIR / (profile.name + '.yaml')}) gives no simulation_dt; give a period [s]")
+    return {**data, "simulation": {**sim, "dt": profile.simulation_dt}}

@@ -17,7 +17,7 @@ from hpf_pin.study.spec import load_study, run_id
 from .conftest import CONFIGS
 
 PAPER = CONFIGS / "paper_two_link.yaml"  # two joints, task axes x, y
-SHIPPED = ("franka", "ur_eseries", "ati_ft", "hobby_servo")
+SHIPPED = ("franka", "ur_eseries", "ati_ft", "hobby_servo", "ideal")
 
 
 def paper(sensors=None, **sim) -> dict:
@@ -155,6 +155,44 @@ def test_a_malformed_profile_file_is_named(tmp_path, monkeypatch):
     (tmp_path / "other.yaml").write_text(yaml.safe_dump({"sensors": {}, "dt": 0.001}))
     assert "sensors.seed: a profile describes hardware" in error({"profile": "mine"})
     assert "other.yaml: dt: unknown key" in error({"profile": "other"})
+
+
+# ------------------------------------------------------------------ simulation.dt: profile
+@pytest.mark.parametrize("name", SHIPPED)
+def test_dt_profile_is_the_selected_profile_period(name):
+    cfg = parse_config(paper({"profile": name}, dt="profile"))
+    assert cfg.simulation.dt == read_profile(name).simulation_dt
+    assert parse_config(paper({"profile": name}, dt=0.0005)).simulation.dt == 0.0005  # a number stays
+
+
+def test_dt_profile_without_a_profile_is_one_line_naming_the_field():
+    for sensors in (None, {"force": {"noise_std": 0.1}}, {"profile": None}):
+        text = error(sensors, dt="profile")
+        assert text.startswith("s.yaml: simulation.dt: 'profile':") and "give sensors.profile" in text
+        assert all(n in text for n in SHIPPED)
+
+
+def test_dt_profile_of_a_profile_without_a_period_is_named(tmp_path, monkeypatch):
+    monkeypatch.setattr(sensor_profiles, "PROFILE_DIR", tmp_path)
+    (tmp_path / "bare.yaml").write_text(yaml.safe_dump({"sensors": {"force": {"noise_std": 0.1}}}))
+    text = error({"profile": "bare"}, dt="profile")
+    assert "simulation.dt: 'profile': sensor profile 'bare'" in text and "gives no simulation_dt" in text
+    assert parse_config(paper({"profile": "bare"})).simulation.dt == 0.001  # no dt: profile, no period needed
+
+
+def test_a_misspelt_dt_word_names_the_one_allowed():
+    assert "or 'profile': the sensor profile's simulation_dt" in error(None, dt="profil")
+
+
+def test_dt_profile_follows_the_profile_in_a_sweep(tmp_path):
+    data = paper(None, dt="profile")
+    data["robot"]["urdf"] = str((PAPER.parent / data["robot"]["urdf"]).resolve())
+    data["sweep"] = {"set": {"sensors.profile": ["ideal", "ur_eseries", "hobby_servo"]}}
+    (tmp_path / "study.yaml").write_text(yaml.safe_dump(data))
+    study = load_study(tmp_path / "study.yaml", duration=0.5)
+    cfgs = [parse_config(t.data, t.base_dir) for t in study.tasks()]
+    assert [c.simulation.dt for c in cfgs] == [0.001, 0.002, 0.002]
+    assert len({t.run_id for t in study.tasks()}) == 3
 
 
 # ------------------------------------------------------------------ sweeps and tunings

@@ -60,6 +60,43 @@ def test_ideal_layer_is_todays_loop_bit_for_bit():
     assert res.timing == {}
 
 
+EXACT = {"profile": "ideal", "seed": 5, "joint_position": {"counts_per_rev": 0, "noise_std": [0.0, 0.0]},
+         "force": {"source": "joint_torque", "torque_noise_std": 0.0, "saturation": None},
+         "actuator": {"ripple": 0.0, "ripple_per_rev": 3}}  # fields that change nothing
+
+
+@pytest.mark.parametrize("sensors", [{"profile": "ideal"}, EXACT], ids=["ideal", "exact-fields"])
+def test_an_exact_sensors_section_is_the_run_without_one_bit_for_bit(sensors):
+    """The ideal profile, or any section whose every channel is exact, gives the ideal layer: the loop takes
+    the exact path (the layer is never called) and every logged array equals the run without a section."""
+    sim = _sim(sensors, duration=0.3)
+    assert sim.sensors.ideal and sim.config.sensors is not None
+    _forbid((sim, "sense"), (sim, "sensed_period"), (sim.sensors, "measure"), (sim.sensors, "actuate"))
+    res, ref = sim.run(), _sim(duration=0.3).run()
+    assert set(res.arrays) == set(ref.arrays)
+    for key in ref.arrays:
+        assert np.array_equal(res[key], ref[key]), key
+    assert compute_metrics(res)["rms_force_error_full"] == compute_metrics(ref)["rms_force_error_full"]
+
+
+@pytest.mark.parametrize("section, field, value", [
+    ("joint_position", "counts_per_rev", [0, 4096]), ("joint_position", "step", 1e-6),
+    ("joint_position", "noise_std", 1e-6), ("joint_position", "bias", [0.0, 1e-6]), ("joint_position", "delay", 1),
+    ("force", "noise_std", 0.1), ("force", "bias", -0.1), ("force", "drift", 0.01), ("force", "resolution", 0.1),
+    ("force", "saturation", 1000.0), ("force", "lowpass", 500.0), ("force", "delay", 1),
+    ("actuator", "delay", 1), ("actuator", "bandwidth", 500.0), ("actuator", "resolution", 1e-3),
+    ("actuator", "rate_limit", 1e6), ("actuator", "ripple", 0.01)])
+def test_one_inexact_field_makes_the_layer_sensed(section, field, value):
+    sim = _sim({"profile": "ideal", section: {field: value}}, duration=0.05)
+    assert not sim.sensors.ideal
+    assert not getattr(sim.sensors, {"joint_position": "encoder"}.get(section, section)).exact
+
+
+def test_joint_torque_noise_makes_the_force_sensed():
+    sim = _sim({"force": {"source": "joint_torque", "torque_noise_std": [0.0, 0.01]}}, duration=0.05)
+    assert not sim.sensors.ideal and not sim.sensors.force.exact and sim.sensors.encoder.exact
+
+
 ENC = {"seed": 3, "joint_position": {"counts_per_rev": 4096},
        "force": {"noise_std": 0.5}}
 

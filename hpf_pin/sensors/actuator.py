@@ -50,6 +50,12 @@ class Actuator:
         self._par = np.array([self._hi, self.grid.step])  # the kernel's (rate bounds [N m], steps)
         self._flags = LAG * self.lag.active + RATE * self._rate_on
 
+    @property
+    def exact(self) -> bool:
+        """True when the joints receive the command of the same period as it is (no delay, lag, rate limit,
+        resolution or ripple)."""
+        return not (self._line.periods or self._flags or self.grid.active or self._ripple_on)
+
     def reset(self, tau0: np.ndarray | None = None) -> None:
         """Start from a drive at rest at ``tau0`` [N m] (zeros when None): delay, lag and rate limiter."""
         t = np.zeros(self._prev.shape) if tau0 is None else np.asarray(tau0, dtype=float)

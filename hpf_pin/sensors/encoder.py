@@ -35,6 +35,11 @@ class Encoder:
         """The number of joints (DOF of the chart)."""
         return self.bias.shape[0]
 
+    @property
+    def exact(self) -> bool:
+        """True when every reading is the true value of the same period (no step, noise, bias or delay)."""
+        return not (self.grid.active or self._noise is not None or self.bias.any() or self._line.periods)
+
     def reset(self, theta0: np.ndarray) -> None:
         """Fill the delay with the noiseless reading of ``theta0`` (as if the arm had rested there)."""
         self._line.reset(self.grid.apply(np.asarray(theta0, dtype=float) + self.bias))

@@ -74,6 +74,12 @@ class ForceSensor:
         return self._m
 
     @property
+    def exact(self) -> bool:
+        """True when every reading is the true force of the same period (no noise of either source, bias,
+        drift, filter, resolution, saturation or delay)."""
+        return self._plain and self._noise is None and not self.bias.any() and not self._line.periods
+
+    @property
     def needs_jacobian(self) -> bool:
         """True when ``measure`` needs ``JT_pinv`` or ``J`` (the joint_torque source with torque noise)."""
         return self._jt

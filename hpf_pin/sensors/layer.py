@@ -2,8 +2,8 @@
 
     plant --q, F_e--> encoders, force sensor --q_m, F_m--> observer, controller --tau_cmd--> actuator --tau--> plant
 
-Built from the config's ``sensors`` section (:meth:`SensorLayer.from_config`); without one the layer
-is ``ideal`` and the loop does not call it at all (the measurement is the true state, the command is
+Built from the config's ``sensors`` section (:meth:`SensorLayer.from_config`); without one, or with one
+whose every channel is exact, the layer is ``ideal`` and the loop does not call it at all (the measurement is the true state, the command is
 applied as it is). Each channel (``joint_position``, ``force``, ``actuator``) draws from its own random
 stream, derived from ``sensors.seed`` and the channel's name (:func:`~hpf_pin.sensors.noise.channel_rngs`),
 so a run is reproducible bit for bit and adding a channel leaves the others' numbers alone.
@@ -72,7 +72,10 @@ class SensorLayer:
     @classmethod
     def from_config(cls, cfg, robot, m: int, s: int, dt: float) -> "SensorLayer":
         """The layer of ``cfg`` (a :class:`~hpf_pin.config.SensorsConfig`, or None: ideal) for ``robot`` (n joints),
-        m task and s force dimensions, at the control period dt [s]. Channel errors name ``sensors.<field>``."""
+        m task and s force dimensions, at the control period dt [s]. Channel errors name ``sensors.<field>``.
+
+        A section whose every channel is exact (``ideal.yaml``, or fields that change nothing) gives the ideal
+        layer too: the loop then takes its exact path, bit for bit the run without a section."""
         if cfg is None:
             return cls()
         n = robot.n
@@ -88,6 +91,8 @@ class SensorLayer:
                                 int(ac.ripple_per_rev), dt, n=n)
         except ConfigError as exc:
             raise ConfigError(f"sensors.{exc}") from None
+        if encoder.exact and force.exact and actuator.exact:
+            return cls()
         return cls(encoder, force, actuator, needs_jacobian=force.needs_jacobian)
 
     def reset(self, theta0: np.ndarray, F0: np.ndarray) -> None:
