@@ -10,6 +10,7 @@ In YAML, a ``sweep:`` section says the same as the command line::
         nominal.links.link1.mass_scale: uniform(0.7, 1.3)
       samples: 20
       seed: 1
+      invalid: row                           # a grid point where a run does not build: a failed row
 
 ``--set`` and ``--sample`` add fields to the YAML's, or replace the YAML's entry for the
 same field (in ``set:`` or ``sample:``); a field given twice on the command line (``--set``
@@ -44,6 +45,7 @@ __all__ = ["Study", "RunTask", "load_study", "run_id", "MAX_RUNS", "LARGE_STUDY"
 MAX_RUNS = 1_000_000  # runs of one study
 LARGE_STUDY = 100_000  # runs (or a tuning's trials) above which a study needs --yes
 MAX_SAMPLES = 100_000
+INVALID = ("stop", "row")  # sweep.invalid
 MAX_CANDIDATES = 64  # combinations of choice() values tried by Study.validate
 
 
@@ -79,6 +81,7 @@ class Study:
     sample: dict[str, Distribution] = field(default_factory=dict)  # field -> distribution
     samples: int = 0  # draws per grid point (0: no draws)
     seed: int = 0
+    invalid: str = "stop"  # a grid point where a run does not build: stop (an error first) or row (a failed row)
 
     @property
     def fields(self) -> list[str]:
@@ -151,7 +154,8 @@ class Study:
         from ..scenario import build_scenario
 
         candidates = self._draw_candidates()
-        for point in self.points():
+        never: dict[str, Exception] = {}  # with invalid: row, a run that built at no point so far: its first error
+        for p, point in enumerate(self.points()):
             for name, mapping in self.runs:
                 first = None
                 for draw in candidates:
@@ -166,8 +170,16 @@ class Study:
                         continue
                     first = None
                     break
-                if first is not None:
+                if first is not None and self.invalid == "stop":
                     raise first from None
+                if p == 0 and first is not None:
+                    never[name] = first
+                elif first is None:
+                    never.pop(name, None)
+        if never:  # invalid: row still refuses a run that builds nowhere: a mistake, not a finding
+            name, exc = next(iter(never.items()))
+            raise type(exc)(f"{exc} (run {name!r} builds at no grid point; sweep.invalid: row makes a failed row of "
+                            "a grid point where it does not build, not of every one)") from None
 
 
 def _where(source: str, run: str, values: dict) -> str:
@@ -223,9 +235,12 @@ def _section(data: dict, source: str) -> dict:
     if not isinstance(sec, dict):
         raise ConfigError(f"{source}: sweep: expected a mapping with set:, sample:, samples: and seed:, "
                           f"got {type(sec).__name__}")
-    unknown = sorted(set(sec) - {"set", "sample", "samples", "seed"})
+    unknown = sorted(set(sec) - {"set", "sample", "samples", "seed", "invalid"})
     if unknown:
-        raise ConfigError(f"{source}: sweep.{unknown[0]}: unknown key; allowed: set, sample, samples, seed")
+        raise ConfigError(f"{source}: sweep.{unknown[0]}: unknown key; allowed: set, sample, samples, seed, invalid")
+    if sec.get("invalid", "stop") not in INVALID:
+        raise ConfigError(f"{source}: sweep.invalid: {sec['invalid']!r}: expected stop (a grid point where a run does "
+                          "not build is an error before anything runs) or row (it is a failed row with the reason)")
     return sec
 
 
@@ -312,7 +327,8 @@ def load_study(path: str | Path, sets: Sequence[str] = (), samples: Sequence[str
                       "--seed" if seed is not None else f"{source}: sweep.seed", 0, 2**63 - 1)
     runs = run_mappings(data, source)
     name = str(data.get("name", path.stem))
-    study = Study(name, source, path.resolve().parent, runs, grid, dists, count if dists else 0, the_seed)
+    study = Study(name, source, path.resolve().parent, runs, grid, dists, count if dists else 0, the_seed,
+                  sec.get("invalid", "stop"))
     if study.size > MAX_RUNS:
         raise ConfigError(f"--set/--sample: {study.size:.3g} runs ({study.plan()}): at most {MAX_RUNS:.0e}")
     if study.size > LARGE_STUDY and not yes:
