@@ -47,7 +47,7 @@ def test_cells_by_grid_fields_and_run_in_grid_order(study):
     assert fields == FIELDS
     p = pv.pivot(rows, "rms_position_error", FIELDS)
     assert p.keys == [("ideal", 0), ("ideal", 1), ("servo", 0), ("servo", 1)]  # by grid point, not by finish
-    assert p.runs == ["NNO", "HGO"]
+    assert p.runs == ["HGO", "NNO"]  # by name
     assert p.cells[(("ideal", 1), "HGO")].value == pytest.approx(4.0)  # [mm]
     assert p.cells[(("ideal", 1), "HGO")].text() == "4"
     mixed = p.cells[(("servo", 0), "NNO")]  # two draws ran, one diverged: the mean of those that ran
@@ -64,8 +64,8 @@ def test_diverged_and_failed_cells_say_so_with_the_time_and_the_reason(study):
     both = p.cells[(("servo", 0), "HGO")]  # two draws, two reasons
     assert both.text() == "failed [1, 2]" and p.notes == [EPS, "another reason"]  # each reason once
     table = pv.markdown(p)
-    assert "| servo | 1 | diverged at t = 0.761 s | failed [1] |" in table
-    assert "| ideal | 0 | 0.5 | 0.4 |" in table
+    assert "| servo | 1 | failed [1] | diverged at t = 0.761 s |" in table
+    assert "| ideal | 0 | 0.4 | 0.5 |" in table
 
 
 def test_claim_verdicts_yes_no_and_undecided(study):
@@ -80,7 +80,7 @@ def test_claim_verdicts_yes_no_and_undecided(study):
     text = pv.claim_markdown(p, {"NNO<HGO": verdicts})
     assert "- sensors.profile = ideal: NNO<HGO holds at 1 of 2" in text
     assert "- sensors.profile = servo: NNO<HGO holds at 0 of 2 (2 undecided)" in text
-    with pytest.raises(ConfigError, match=r"--claim: 'PPO': no such run in the table; runs: NNO, HGO"):
+    with pytest.raises(ConfigError, match=r"--claim: 'PPO': no such run in the table; runs: HGO, NNO"):
         pv.claim(p, "PPO", "HGO")
 
 
@@ -91,19 +91,19 @@ def test_report_numbers_notes_once_across_metrics_and_keeps_the_run_order(study)
     assert "**RMS position error [mm]**" in text and "| sensors.profile | sensors.actuator.delay | HGO | NNO |" in text
     assert "**RMS velocity estimation error: NNO<HGO**" in text
     by_delay, _ = pv.report(study, by=["sensors.actuator.delay"], metrics=["rms_force_error"])
-    assert "| 0 | 2.17 (3 of 4 ran; 1 diverged) | 0.4 (1 of 3 ran; 2 failed) |" in by_delay  # ideal, servo merged
+    assert "| 0 | 0.4 (1 of 3 ran; 2 failed) | 2.17 (3 of 4 ran; 1 diverged) |" in by_delay  # ideal, servo merged
 
 
 def test_the_command_writes_the_tables_and_the_figure(study, tmp_path, capsys):
     md, png = tmp_path / "t.md", tmp_path / "f.png"
     assert pv.main([str(study), "--claim", "NNO<HGO", "--markdown", str(md), "--figure", str(png)]) == 0
-    assert "| ideal | 1 | 0.05 | 0.03 |" in md.read_text()
+    assert "| ideal | 1 | 0.03 | 0.05 |" in md.read_text()
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     assert pv.main([str(study)]) == 0 and (study / "pivot.md").is_file() and (study / "pivot.png").is_file()
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--runs", "NNO,PPO"], "--runs: 'PPO': no such run in the table; runs: NNO, HGO"),
+    (["--runs", "NNO,PPO"], "--runs: 'PPO': no such run in the table; runs: HGO, NNO"),
     (["--by", "controller.K_fp"], "--by: 'controller.K_fp': no such field in the table"),
     (["--metrics", "rms_forse_error"], "--metrics: 'rms_forse_error': no such column"),
     (["--claim", "NNO"], "--claim: 'NNO': expected RUN_A<RUN_B"),

@@ -3,10 +3,11 @@
     plant --q, F_e--> encoders, force sensor --q_m, F_m--> observer, controller --tau_cmd--> actuator --tau--> plant
 
 Built from the config's ``sensors`` section (:meth:`SensorLayer.from_config`); without one, or with one
-whose every channel is exact, the layer is ``ideal`` and the loop does not call it at all (the measurement is the true state, the command is
-applied as it is). Each channel (``joint_position``, ``force``, ``actuator``) draws from its own random
-stream, derived from ``sensors.seed`` and the channel's name (:func:`~hpf_pin.sensors.noise.channel_rngs`),
-so a run is reproducible bit for bit and adding a channel leaves the others' numbers alone.
+whose every channel is exact, the layer is ``ideal`` and the loop does not call it at all (the measurement
+is the true state, the command is applied as it is). Each channel (``joint_position``, ``force``,
+``actuator``) draws from its own random stream, derived from ``sensors.seed`` and the channel's name
+(:func:`~hpf_pin.sensors.noise.channel_rngs`), so a run is reproducible bit for bit and adding a channel
+leaves the others' numbers alone.
 
 The observer and the controller see only q_m, F_m and their own command (the observer's model term takes the
 command, never the applied torque). The oracle observer is the one exception, by design: it reads the plant's

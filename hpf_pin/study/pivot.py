@@ -4,7 +4,7 @@
         [--claim 'A<B']... [--claim-metric METRIC] [--markdown FILE] [--figure FILE] [--title TEXT]
 
 Each metric is one table: a row per value of the ``--by`` fields (default: every swept or drawn field of
-the table, in grid order), a column per run (default: every run, in the order of the table's grid points).
+the table, in grid order), a column per run (default: every run, sorted by name).
 A cell is the metric of that run there, in the unit of :data:`UNITS` (the mean over the cell's draws when
 a study draws fields); a run that diverged shows ``diverged at t = T s``, one that failed ``failed [k]``
 with its reason as note k under the tables, and a cell where only some draws ran to the end says how many.
@@ -162,7 +162,7 @@ def pivot(rows: list[dict], metric: str, by: Sequence[str], runs: Optional[Seque
     if rows and metric not in rows[0]:
         raise ConfigError(f"--metrics: {metric!r}: no such column in the table")
     point = [(r.get("point") if isinstance(r.get("point"), int) else 0) for r in rows]
-    known = _ordered([(p, r.get("run")) for p, r in zip(point, rows)])
+    known = sorted({str(r.get("run")) for r in rows})  # every run has every point: no order of its own
     runs = list(known if runs is None else runs)
     _check_names(runs, known, "--runs", "run")
     keys = _ordered([(p, _key(r, by)) for p, r in zip(point, rows)])
