@@ -1,9 +1,9 @@
 # A hobby serial-bus servo arm (so100/so101 class, Feetech STS3215 servos): 12-bit magnetic encoders,
 # the contact force estimated from the servos' load (motor current) readings (source: joint_torque), a
 # coarse torque command and the lag and delay of a half-duplex serial bus loop.
-# NOTE: a profile never changes the scenario's control period; such an arm is polled at ~500 Hz at best,
-# so set simulation.dt: 0.002 (simulation_dt below; nothing applies it for you). Backlash (<= 0.5 deg in
-# the datasheet, ~1 deg measured: S2) is not modelled by this layer.
+# NOTE: such an arm is polled at ~500 Hz at best: simulation_dt below. A profile changes the scenario's
+# control period only where it asks for it (simulation.dt: profile); else set simulation.dt: 0.002.
+# Backlash (<= 0.5 deg in the datasheet, ~1 deg measured: S2) is not modelled by this layer.
 # Sources (S) were read; assumptions (A) say why they are plausible. Check them against your servos.
 #   S1 Robonine, "Testing of Feetech STS3215 Servomotor: Backlash, Repeatability, and Torque": 12-bit magnetic
 #      encoder, 4096 steps per turn (0.088 deg); 1:345 gearbox; 30 kg cm stall torque at 12 V (C018).

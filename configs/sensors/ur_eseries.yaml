@@ -1,7 +1,7 @@
 # Universal Robots e-Series (UR3e/UR5e/UR10e/UR16e) through RTDE at 500 Hz, with the flange's built-in
 # force/torque sensor (source: ft).
-# NOTE: a profile never changes the scenario's control period. A UR run should set simulation.dt: 0.002
-# (simulation_dt below is that recommendation; nothing applies it for you).
+# NOTE: a UR runs at 500 Hz: simulation_dt below. A profile changes the scenario's control period only where
+# it asks for it (simulation.dt: profile); else set simulation.dt: 0.002.
 # Sources (S) were read; assumptions (A) say why they are plausible. Check them against your arm.
 #   S1 UR manual, Real-Time Data Exchange (RTDE): the controller's data synchronisation interface.
 #      https://www.universal-robots.com/manuals/EN/HTML/SW10_10/Content/Prod-RTDE/Real_Time_Data_Exchange_RTDE.htm

@@ -12,7 +12,8 @@ with its reason as note k under the tables, and a cell where only some draws ran
 estimation error) is below run B's: ``yes`` or ``no`` with both values, ``undecided`` when either did not
 run to its end (a diverged run's metrics cover only the window before it diverged).
 The figure has one heat map per metric (rows and columns as the tables; colour: log10 of the value, its
-own scale per metric), diverged cells dark with ``div``, failed cells grey with ``fail``.
+own scale per metric), side by side or, when that is wider than 16 in, one above the other; diverged
+cells are dark with ``div``, failed cells grey with ``fail``.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ UNITS = {  # metric: (label, unit, scale from the table's SI value)
     "wall_time_s": ("wall time", "s", 1.0),
 }
 DEFAULT_METRICS = ("rms_force_error", "rms_position_error", "rms_velocity_estimation_error")
+MAX_WIDTH = 16.0  # [in] of a figure whose heat maps sit side by side; wider ones are stacked
 _DIVERGED_AT = re.compile(r"\bt = (-?[0-9.]+(?:e[-+]?\d+)?) s\b")
 
 
@@ -267,14 +269,16 @@ def figure(pivots: Sequence[Pivot], path: Path, title: str = "") -> Path:
     from ..outputs import replacing
 
     n_rows, n_runs = len(pivots[0].keys), len(pivots[0].runs)
-    width = max(3.0, 0.75 * n_runs + 0.8)
-    fig, axes = plt.subplots(1, len(pivots), figsize=(width * len(pivots) + 2.2, 0.32 * n_rows + 2.0),
-                             squeeze=False)
+    width, height = max(3.0, 0.75 * n_runs + 0.8), 0.32 * n_rows + 2.0  # [in] of one heat map
+    across = width * len(pivots) + 2.2 <= MAX_WIDTH  # side by side, else one above the other
+    shape = (1, len(pivots)) if across else (len(pivots), 1)
+    size = (width * len(pivots) + 2.2, height) if across else (width + 2.2, height * len(pivots))
+    fig, axes = plt.subplots(*shape, figsize=size, squeeze=False)
     for j, p in enumerate(pivots):
-        _heat(axes[0][j], p, np, labels=(j == 0))
+        _heat(axes[0][j] if across else axes[j][0], p, np, labels=(j == 0 or not across))
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - (0.45 / size[1] if title else 0)))  # the title's line clear of the maps
     with replacing(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
