@@ -119,3 +119,14 @@ def test_bad_input_is_one_error_line_and_exit_2(study, capsys, args, words):
 def test_a_folder_without_a_study_is_refused(tmp_path, capsys):
     assert pv.main([str(tmp_path)]) == 2
     assert "no results.csv in it" in capsys.readouterr().err
+
+
+def test_heat_maps_sit_side_by_side_unless_too_wide(study, tmp_path, monkeypatch):
+    from PIL import Image
+
+    _, pivots = pv.report(study)
+    wide = pv.figure(pivots, tmp_path / "wide.png")
+    monkeypatch.setattr(pv, "MAX_WIDTH", 5.0)
+    tall = pv.figure(pivots, tmp_path / "tall.png", title="a title")
+    (w1, h1), (w2, h2) = Image.open(wide).size, Image.open(tall).size
+    assert w1 > 3 * h1 and h2 > 1.5 * w2  # three maps in a row, or in a column
