@@ -77,9 +77,9 @@ def test_claim_verdicts_yes_no_and_undecided(study):
     assert verdicts[2].text == "undecided: NNO mixed, HGO failed"
     assert verdicts[3].text == "undecided: NNO diverged, HGO failed"
     assert [c.holds for c in pv.claim(p, "HGO", "NNO")] == [False, True, None, None]
-    text = pv.claim_markdown(p, {"NNO<HGO": verdicts})
-    assert "- sensors.profile = ideal: NNO<HGO holds at 1 of 2" in text
-    assert "- sensors.profile = servo: NNO<HGO holds at 0 of 2 (2 undecided)" in text
+    text = pv.claim_markdown(p, {"NNO < HGO": verdicts})
+    assert "- sensors.profile = ideal: NNO < HGO holds at 1 of 2" in text
+    assert "- sensors.profile = servo: NNO < HGO holds at 0 of 2 (2 undecided)" in text
     with pytest.raises(ConfigError, match=r"--claim: 'PPO': no such run in the table; runs: HGO, NNO"):
         pv.claim(p, "PPO", "HGO")
 
@@ -89,7 +89,7 @@ def test_report_numbers_notes_once_across_metrics_and_keeps_the_run_order(study)
     assert [p.runs for p in pivots] == [["HGO", "NNO"]] * 3
     assert text.count(f"] {EPS}") == 1 and text.count("] another reason") == 1
     assert "**RMS position error [mm]**" in text and "| sensors.profile | sensors.actuator.delay | HGO | NNO |" in text
-    assert "**RMS velocity estimation error: NNO<HGO**" in text
+    assert "**RMS velocity estimation error: NNO < HGO**" in text
     by_delay, _ = pv.report(study, by=["sensors.actuator.delay"], metrics=["rms_force_error"])
     assert "| 0 | 0.4 (1 of 3 ran; 2 failed) | 2.17 (3 of 4 ran; 1 diverged) |" in by_delay  # ideal, servo merged
 

@@ -331,7 +331,8 @@ def _claims(texts: Sequence[str]) -> list[tuple[str, str, str]]:
         parts = text.split("<")
         if len(parts) != 2 or not all(x.strip() for x in parts):
             raise ConfigError(f"--claim: {text!r}: expected RUN_A<RUN_B (A's metric below B's)")
-        out.append((text, parts[0].strip(), parts[1].strip()))
+        a, b = parts[0].strip(), parts[1].strip()
+        out.append((f"{a} < {b}", a, b))  # spaced: a '<' before a letter would read as an HTML tag
     return out
 
 
