@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import contextlib
 import io
+import warnings
 
 import pytest
 import yaml
 
 from hpf_pin.cli import main
 from hpf_pin.config import parse_config, read_config_data
-from hpf_pin.errors import ConfigError
+from hpf_pin.errors import ConfigError, HpfPinWarning
 from hpf_pin.sensor_profiles import read_profile
 from hpf_pin.study import pivot as pv
 from hpf_pin.study.spec import load_study
@@ -28,7 +29,9 @@ EPS_REFUSED = "observer.eps: 0.002 s is too small for dt = 0.002 s"
 
 @pytest.mark.parametrize("name", STUDIES)
 def test_a_study_validates_and_crosses_its_runs_with_profiles_and_delays(name):
-    study = load_study(CONFIGS / f"{name}.yaml")  # every grid point of every run built (invalid: row aside)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HpfPinWarning)  # the two-link's failed rows: the next test
+        study = load_study(CONFIGS / f"{name}.yaml")  # every grid point of every run built (invalid: row aside)
     runs = STUDIES[name]
     assert [r for r, _ in study.runs] == runs
     assert study.grid == {"sensors.profile": PROFILES, "sensors.actuator.delay": [0, 1, 2]}
@@ -45,7 +48,9 @@ def test_a_study_validates_and_crosses_its_runs_with_profiles_and_delays(name):
 
 
 def test_the_papers_hgo_at_two_milliseconds_is_a_failed_row_with_the_reason():
-    study = load_study(CONFIGS / "study_sensors_two_link.yaml")
+    with pytest.warns(HpfPinWarning, match=r"6 runs of 120 do not build .* \(run 'HGO\.paper', "
+                                           r"sensors\.profile=ur_eseries, sensors\.actuator\.delay=0\)"):
+        study = load_study(CONFIGS / "study_sensors_two_link.yaml")
     hgo = [t for t in study.tasks() if t.run == "HGO.paper"]
     slow = [t for t in hgo if read_profile(t.values["sensors.profile"]).simulation_dt == 0.002]
     assert len(slow) == 6 and all(t.error is None for t in hgo)  # parsed: the refusal comes when it is built
@@ -73,7 +78,9 @@ def test_by_default_a_grid_point_that_does_not_build_stops_the_study(tmp_path):
 
 
 def test_invalid_row_runs_the_other_points_and_makes_a_failed_row(tmp_path):
-    study = _study(tmp_path, invalid="row")
+    with pytest.warns(HpfPinWarning, match=r"sweep\.invalid: row: 1 run of 2 does not build .* the first: .*"
+                                           r"simulation\.dt=0\.002\): observer\.eps: 0\.002 s is too small"):
+        study = _study(tmp_path, invalid="row")
     ok, bad = study.tasks()
     assert run_task(ok)["status"] == "ok"
     row = run_task(bad)

@@ -28,6 +28,7 @@ import hashlib
 import itertools
 import json
 import math
+import warnings
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +36,7 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from ..errors import ConfigError, HpfPinError
+from ..errors import ConfigError, HpfPinError, HpfPinWarning
 from ..text import plural
 from .distributions import Distribution, parse_distribution
 from .fields import check_distinct, get_path, parse_assignment, parse_values, same_path, split_path, with_values
@@ -155,6 +156,7 @@ class Study:
 
         candidates = self._draw_candidates()
         never: dict[str, Exception] = {}  # with invalid: row, a run that built at no point so far: its first error
+        skipped: list[Exception] = []  # with invalid: row, the points left to be failed rows
         for p, point in enumerate(self.points()):
             for name, mapping in self.runs:
                 first = None
@@ -172,6 +174,8 @@ class Study:
                     break
                 if first is not None and self.invalid == "stop":
                     raise first from None
+                if first is not None:
+                    skipped.append(first)
                 if p == 0 and first is not None:
                     never[name] = first
                 elif first is None:
@@ -180,6 +184,10 @@ class Study:
             name, exc = next(iter(never.items()))
             raise type(exc)(f"{exc} (run {name!r} builds at no grid point; sweep.invalid: row makes a failed row of "
                             "a grid point where it does not build, not of every one)") from None
+        if skipped:
+            verb = "does" if len(skipped) == 1 else "do"
+            warnings.warn(f"sweep.invalid: row: {plural(len(skipped), 'run')} of {self.size} {verb} not build at the "
+                          f"grid point and will be failed rows; the first: {skipped[0]}", HpfPinWarning, stacklevel=2)
 
 
 def _where(source: str, run: str, values: dict) -> str:
