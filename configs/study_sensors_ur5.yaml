@@ -6,12 +6,13 @@
 # docs/sensors.md, "Which observer, for which sensors".
 # Run: hpf-pin sweep configs/study_sensors_ur5.yaml --workers 2 --out runs/study_sensors_ur5
 #
-# Numbers that stand for `auto` (not available for these fields): FD's cutoff is 50 Hz, as in
-# compare_observers.yaml. The HGO is the auto NNO without its network and robust term: the same model term
+# The HGO has no `auto` eps, so a number stands for it (the auto controller counts the HGO's lag,
+# eps alpha1 / alpha2). The HGO is the auto NNO without its network and robust term: the same model term
 # M0^-1 (tau - tau_e - C0 v^ - G0) and the same error dynamics at 1 kHz, s^2 + (alpha1/eps) s + alpha2/eps^2
 # = s^2 + K1 s + K2 (K1 = 2 ZETA w_o, K2 = w_o^2, w_o = C_O / dt = 300 rad/s): alpha1 = 1.4, alpha2 = 1,
 # eps = 1/300 s, one eps for both periods (dt alpha1 / eps = 0.84 at 2 ms). Without the model term it
-# lags by about eps alpha1 / alpha2 = 4.7 ms behind a 300 rad/s damping loop, and the UR5 diverges.
+# lags by about eps alpha1 / alpha2 = 4.7 ms behind a 300 rad/s damping loop: with exact sensors the UR5
+# diverges.
 
 extends: ur5_table.yaml
 name: study_sensors_ur5
@@ -50,7 +51,7 @@ runs:
   - name: ORACLE.auto
     observer: {type: oracle}
   - name: FD.auto
-    observer: {type: fd, cutoff: 50.0}  # [Hz]
+    observer: {type: fd, cutoff: auto}  # bounded by the encoders' noise (docs/gains.md)
   - name: HGO.auto
     observer: {type: hgo, alpha1: 1.4, alpha2: 1.0, eps: 1/300, model_term: true}
   - name: NNO.auto                     # the shared observer and controller
