@@ -45,6 +45,7 @@ def test_a_study_validates_and_crosses_its_runs_with_profiles_and_delays(name):
         assert cfg.sensors.force.lowpass == prof.sensors.get("force", {}).get("lowpass")  # the rest kept
     auto = [parse_config(t.data, t.base_dir) for t in tasks[:len(runs)] if t.run.endswith(".auto")]
     assert all(c.controller.K_d == "auto" and c.controller.K_fp == "auto" for c in auto)
+    assert [c.observer.cutoff for c in auto if c.observer.type == "fd"] == ["auto"]
 
 
 def test_the_papers_hgo_at_two_milliseconds_is_a_failed_row_with_the_reason():
