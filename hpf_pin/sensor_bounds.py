@@ -83,8 +83,11 @@ class SensorFigures:
 
     @property
     def delays_or_lags(self) -> bool:
-        """Whether the layer delays or lags the loop (a delay line, the drive's lag)."""
-        return self.loop_delay > 0 or self.actuator_bandwidth is not None
+        """Whether the layer delays or lags the loop: a delay line, the drive's lag, or a delayed or filtered force
+        reading (in contact the force feedback closes the loop through it; without the bound a delayed F/T reading
+        alone, as ati_ft's with no drive delay, leaves the UR5's auto loop unstable, radius 1.015)."""
+        return (self.loop_delay > 0 or self.actuator_bandwidth is not None or self.force_delay > 0
+                or self.force_lowpass is not None)
 
     @property
     def rate_limited(self) -> bool:

@@ -146,6 +146,31 @@ def test_a_slower_force_reading_never_raises_k_fp(f, share, d):
     assert np.all(b["K_fp"] <= a["K_fp"]) and w_d(b) == w_d(a)
 
 
+@pytest.mark.parametrize("force", [{"delay": 1}, {"lowpass": 200.0}])
+def test_a_delayed_or_filtered_force_reading_alone_bounds_the_crossover(force):
+    """The force feedback closes the loop in contact: a force reading's delay or low-pass, with no drive delay or lag,
+    turns the crossover bound on, so w_d + K_fp sits within it (and below the design without sensors)."""
+    g, free = _gains({"force": force}), _gains(None)
+    assert np.isfinite(g.crossover)
+    assert w_d(g) + float(g["K_fp"][0]) <= g.crossover * (1 + 1e-12)
+    assert w_d(g) + float(g["K_fp"][0]) < w_d(free) + float(free["K_fp"][0])
+
+
+@pytest.mark.slow
+def test_a_delayed_ft_reading_alone_leaves_the_auto_ur5_loop_stable(tmp_path):
+    """ati_ft with no drive delay (the study's case): the auto NNO loop on the UR5 is stable by the check, with a
+    delay margin (it was radius 1.015 before the force reading counted in the bound)."""
+    import yaml
+
+    data = yaml.safe_load((CONFIGS / "study_sensors_ur5.yaml").read_text())
+    data = {**{k: v for k, v in data.items() if k not in ("runs", "sweep")}, "extends": str(CONFIGS / "ur5_table.yaml"),
+            "sensors": {"profile": "ati_ft", "actuator": {"delay": 0}}}
+    (tmp_path / "ur5_ati_ft.yaml").write_text(yaml.safe_dump(data))
+    cfg = load_config(tmp_path / "ur5_ati_ft.yaml")
+    rep = check_stability(build_scenario(cfg))
+    assert rep.stable and rep.delay_margin_periods >= 1
+
+
 # ------------------------------------------------------------------ the formulas
 def test_crossover_is_the_phase_budget_of_the_delays_and_the_lags():
     g = _gains({"actuator": {"delay": 2}})
