@@ -328,7 +328,8 @@ def _cmd_init(args) -> int:
     print(f"  {found.best.summary}")
     verdict = "passed" if found.passes else "FAILED (written with --force)"
     print(f"  init's check {verdict} on candidate {found.trials.index(found.best) + 1} of {len(found.trials)} "
-          f"tried ({found.seconds:.1f} s): {figures(found.best)} over a {T_TRIAL:g} s trial")
+          f"tried ({found.seconds:.1f} s): {figures(found.best)}"
+          f"{'' if found.best.full_run else f' over a {T_TRIAL:g} s trial'}")
     if not found.passes:
         _say("warning", f"{out} fails init's bounds: {found.reason()}")
     return 0
