@@ -52,6 +52,12 @@ class Actuator:
         self._flags = LAG * self.lag.active + RATE * self._rate_on
 
     @property
+    def exact(self) -> bool:
+        """True when the joints receive the command of the same period as it is (no delay, lag, rate limit,
+        resolution or ripple, and no gravity of the arm's own in place of the controller's)."""
+        return not (self._line.periods or self._flags or self.grid.active or self._ripple_on or self.adds_gravity)
+
+    @property
     def delay(self) -> int:
         """The delay [periods]."""
         return self._line.periods

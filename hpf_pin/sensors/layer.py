@@ -2,11 +2,12 @@
 
     plant --q, F_e--> encoders, force sensor --q_m, F_m--> observer, controller --tau_cmd--> actuator --tau--> plant
 
-Built from the config's ``sensors`` section (:meth:`SensorLayer.from_config`); without one the layer
-is ``ideal`` and the loop does not call it at all (the measurement is the true state, the command is
-applied as it is). Each channel (``joint_position``, ``force``, ``actuator``) draws from its own random
-stream, derived from ``sensors.seed`` and the channel's name (:func:`~hpf_pin.sensors.noise.channel_rngs`),
-so a run is reproducible bit for bit and adding a channel leaves the others' numbers alone.
+Built from the config's ``sensors`` section (:meth:`SensorLayer.from_config`); without one, or with one
+whose every channel is exact, the layer is ``ideal`` and the loop does not call it at all (the measurement
+is the true state, the command is applied as it is). Each channel (``joint_position``, ``force``,
+``actuator``) draws from its own random stream, derived from ``sensors.seed`` and the channel's name
+(:func:`~hpf_pin.sensors.noise.channel_rngs`), so a run is reproducible bit for bit and adding a channel
+leaves the others' numbers alone.
 
 The observer and the controller see only q_m, F_m and their own command (the observer's model term takes the
 command, never the applied torque). The oracle observer is the one exception, by design: it reads the plant's
@@ -72,7 +73,10 @@ class SensorLayer:
     @classmethod
     def from_config(cls, cfg, robot, m: int, s: int, dt: float) -> "SensorLayer":
         """The layer of ``cfg`` (a :class:`~hpf_pin.config.SensorsConfig`, or None: ideal) for ``robot`` (n joints),
-        m task and s force dimensions, at the control period dt [s]. Channel errors name ``sensors.<field>``."""
+        m task and s force dimensions, at the control period dt [s]. Channel errors name ``sensors.<field>``.
+
+        A section whose every channel is exact (``ideal.yaml``, or fields that change nothing) gives the ideal
+        layer too: the loop then takes its exact path, bit for bit the run without a section."""
         if cfg is None:
             return cls()
         n = robot.n
@@ -88,6 +92,8 @@ class SensorLayer:
                                 int(ac.ripple_per_rev), dt, n=n, adds_gravity=bool(ac.adds_gravity))
         except ConfigError as exc:
             raise ConfigError(f"sensors.{exc}") from None
+        if encoder.exact and force.exact and actuator.exact:
+            return cls()
         return cls(encoder, force, actuator, needs_jacobian=force.needs_jacobian)
 
     @classmethod
