@@ -242,7 +242,8 @@ class PlantConfig(Strict):
     coulomb: Gain = 0.0  # Coulomb friction [N m] per joint
     disturbance: Optional[list[TrajectorySpec]] = None  # tau_d(t) [N m], one per joint
     substeps: Count = Field(2, ge=1, le=MAX_SUBSTEPS)  # integration steps per control period
-    integrator: Literal["rk4", "semi_implicit"] = "rk4"
+    # rk4 | semi_implicit; with engine: mujoco also MuJoCo's implicit and implicitfast (docs/plants.md)
+    integrator: Literal["rk4", "semi_implicit", "implicit", "implicitfast"] = "rk4"
     joint_limits: Flag = True  # the URDF's position limits stop the arm (docs/plant.md)
     engine: Literal["native", "mujoco"] = "native"  # what integrates the arm (docs/plants.md)
     # plant.engine: mujoco only (absent: the defaults of hpf_pin.plants.build, docs/plants.md)
@@ -262,6 +263,9 @@ class PlantConfig(Strict):
     @model_validator(mode="after")
     def _engine_fields(self):
         given = [k for k in ("contact", "tool_radius", "plate_mass", "mu") if getattr(self, k) is not None]
+        if self.engine == "native" and self.integrator in ("implicit", "implicitfast"):
+            raise ValueError(f"integrator: {self.integrator!r} applies with engine: mujoco (the native plant "
+                             "integrates with rk4 or semi_implicit)")
         if self.engine == "native" and given:
             raise ValueError(f"{given[0]}: applies with engine: mujoco (the native plant's contact is the "
                              "environment's spring itself)")

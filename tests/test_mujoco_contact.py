@@ -222,6 +222,26 @@ def test_closed_loop_presets_on_the_compliant_plate_match_the_native_plant(name)
     assert trace <= 0.05 * F_d
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("integrator", ["implicit", "implicitfast"])
+def test_mujocos_implicit_integrators_agree_with_rk4_on_a_preset(integrator):
+    """ur5_table on the compliant plate, 10 s: MuJoCo's first-order implicit integrators give RMS force and
+    position errors within 5 % of RK4's (docs/plants.md measures 3.5 % and 2.5 %) and a contact-force trace
+    within an RMS of 1 % of max |F_d| (measured 0.17 %); the integrator is not RK4 (the traces differ)."""
+    cfg, sim = _scenario("ur5_table")
+    runs = {}
+    for name in ("rk4", integrator):
+        pc = cfg.plant.model_copy(update={"engine": "mujoco", "integrator": name})
+        runs[name] = build_scenario(cfg.model_copy(update={"plant": pc})).run()
+    a, b = compute_metrics(runs["rk4"]), compute_metrics(runs[integrator])
+    assert runs[integrator].diverged is None
+    for key in ("rms_force_error", "rms_position_error"):
+        assert abs(b[key] - a[key]) <= 0.05 * a[key], (key, a[key], b[key])
+    F_d = np.max(np.abs(runs["rk4"].arrays["F_d"]))
+    trace = np.sqrt(np.mean(np.sum((runs["rk4"].arrays["F_e"] - runs[integrator].arrays["F_e"]) ** 2, axis=1)))
+    assert 1e-6 * F_d < trace <= 0.01 * F_d
+
+
 def test_the_stability_check_linearises_the_mujoco_loop_as_the_native_one():
     """The check sets states by hand and differentiates the period map: the plate follows the tool, so the
     map is a function of the loop's state; the spectral radii in contact and in free space agree."""

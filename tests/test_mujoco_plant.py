@@ -79,8 +79,8 @@ def test_semi_implicit_euler_is_mujocos_euler():
     rk4 = _pair("ur5", v0=0.5, substeps=SUBSTEPS)[2]
     _drive(robot, [rk4], 500)
     assert float(np.max(np.abs(robot.difference(rk4.q, mj.q)))) > 1e-6  # the integrator is not RK4's
-    with pytest.raises(ConfigError, match="plant.integrator: 'implicit' is not one of"):
-        mj.integrator = "implicit"
+    with pytest.raises(ConfigError, match="plant.integrator: 'verlet' is not one of"):
+        mj.integrator = "verlet"
 
 
 def test_reset_state_setters_and_measurements():

@@ -137,6 +137,9 @@ def test_a_comparison_run_may_set_its_own_plant_section_merged_over_the_shared_o
     ({"engine": "mujoco", "contact": "rigid", "plate_mass": 0.01}, "plant.plate_mass: applies with contact: "
                                                                    "compliant (a rigid surface has no plate)"),
     ({"engine": "mujoco", "contact": "rigid", "mu": -1}, "plant.mu: "),
+    ({"integrator": "implicit"}, "plant.integrator: 'implicit' applies with engine: mujoco (the native plant "
+                                 "integrates with rk4 or semi_implicit)"),
+    ({"integrator": "implicitfast"}, "plant.integrator: 'implicitfast' applies with engine: mujoco"),
 ])
 def test_the_surfaces_own_fields_apply_to_their_surface(tmp_path, capfd, plant, message):
     cfg = write_config(tmp_path, {f"plant.{k}": v for k, v in plant.items()})

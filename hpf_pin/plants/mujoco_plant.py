@@ -5,13 +5,16 @@ Eq. (1) in MuJoCo's terms (:mod:`.mujoco_model` builds the arm):
 - the torque tau [N m] is an applied generalised force (``qfrc_applied``), held over the control period,
   no actuator; the disturbance tau_d(t) is subtracted from it, once per physics step: with RK4 as its
   Simpson average over the step, (tau_d(t) + 4 tau_d(t + h/2) + tau_d(t + h)) / 6, what RK4 integrates of
-  a force that depends on time alone; with semi-implicit Euler at the step's start, as the native plant;
+  a force that depends on time alone; with the other integrators at the step's start (as the native plant's
+  semi-implicit Euler);
 - viscous friction is the joints' damping (MuJoCo evaluates it at every RK4 stage, as the native plant);
   Coulomb friction is MuJoCo's friction loss, a soft constraint: while a joint moves it brakes with the
   same level, at rest it holds the joint up to that level where the native sign(v) law switches sides;
 - the physics step is h = dt / substeps, with MuJoCo's RK4 (``integrator: rk4``, the default) or its
   Euler integrator (``semi_implicit``: MuJoCo's Euler updates the velocity first, like the native one,
-  and integrates the damping implicitly);
+  and integrates the damping implicitly), or MuJoCo's ``implicit`` (Euler with the velocity derivative of
+  every force, damping and Coriolis included) and ``implicitfast`` (the same without the Coriolis part);
+  the disturbance of a non-RK4 step is its value at the step's start;
 - MuJoCo's automatic reset on a non-finite acceleration is off: a diverging run stays non-finite and the
   loop's divergence guard reports it, as with the native plant.
 
@@ -44,7 +47,10 @@ __all__ = ["MujocoPlant", "INTEGRATORS", "build_mujoco_plant"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
-INTEGRATORS = ("rk4", "semi_implicit")  # the native plant's names; MuJoCo's RK4 and Euler
+# the native plant's names for MuJoCo's RK4 and Euler, then MuJoCo's implicit integrators
+INTEGRATORS = {"rk4": "mjINT_RK4", "semi_implicit": "mjINT_EULER", "implicit": "mjINT_IMPLICIT",
+               "implicitfast": "mjINT_IMPLICITFAST"}
+Integrator = Literal["rk4", "semi_implicit", "implicit", "implicitfast"]
 
 
 class MujocoPlant:
@@ -62,7 +68,7 @@ class MujocoPlant:
     def __init__(self, robot: RobotModel, arm: MujocoArm, env, q0: np.ndarray, v0: np.ndarray,
                  viscous: Optional[np.ndarray] = None, coulomb: Optional[np.ndarray] = None,
                  disturbance: Optional[VectorTrajectory] = None, substeps: int = 2,
-                 integrator: Literal["rk4", "semi_implicit"] = "rk4", joint_limits: bool = True,
+                 integrator: Integrator = "rk4", joint_limits: bool = True,
                  contact: Optional[SurfaceContact] = None):
         self._mj = mujoco = require_mujoco()
         self.robot, self.arm, self.contact = robot, arm, contact
@@ -188,7 +194,7 @@ class MujocoPlant:
 
     @property
     def integrator(self) -> str:
-        """"rk4" (MuJoCo's RK4) or "semi_implicit" (MuJoCo's Euler)."""
+        """"rk4" (MuJoCo's RK4), "semi_implicit" (MuJoCo's Euler), "implicit" or "implicitfast" (MuJoCo's)."""
         return self._integrator
 
     @integrator.setter
@@ -196,8 +202,7 @@ class MujocoPlant:
         if value not in INTEGRATORS:
             raise ConfigError(f"plant.integrator: {value!r} is not one of {list(INTEGRATORS)}")
         self._integrator = value
-        kinds = self._mj.mjtIntegrator
-        self._model.opt.integrator = kinds.mjINT_RK4 if value == "rk4" else kinds.mjINT_EULER
+        self._model.opt.integrator = getattr(self._mj.mjtIntegrator, INTEGRATORS[value])
 
     @property
     def joint_limits(self) -> bool:
