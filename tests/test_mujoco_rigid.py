@@ -2,8 +2,8 @@
 
 MuJoCo's default contact with Coulomb friction lifts a tool that slides on it: pressed down by a constant force
 and dragged along the surface by a stiff PD at init's circle speed (25 mm/s), the Panda's tool leaves the
-surface part of the time with mu = 1, never with mu = 0. Frictionless, init's Panda scenario stays in contact
-and meets 5 % of F_d and 1 mm with the gains docs/plants.md names.
+surface part of the time with mu = 1, never with mu = 0. Frictionless, init's Panda and UR5 scenarios stay in
+contact and meet 5 % of F_d and 1 mm with the gains docs/plants.md names.
 """
 
 from __future__ import annotations
@@ -22,15 +22,18 @@ from hpf_pin.scenario import build_scenario  # noqa: E402
 # docs/plants.md: gains for init's Panda scenario on the frictionless rigid surface
 PANDA_RIGID = {"auto_gains": {"damping_bandwidth": 0.2098, "observer_bandwidth": 0.1123},
                "controller": {"K_fp": 55.63, "K_pp": 3.784, "gamma": 3890.0}, "observer": {"gamma": 995.9}}
+# docs/plants.md: gains for init's UR5 scenario on the frictionless rigid surface
+UR5_RIGID = {"auto_gains": {"damping_bandwidth": 0.28, "observer_bandwidth": 0.065},
+             "controller": {"K_fp": 10.8, "K_pp": 205.0, "gamma": 23000.0}, "observer": {"gamma": 200.0}}
 
 
-def _panda(plant: dict, duration: float, gains: dict | None = None):
-    data = scenario_for("panda", engine="mujoco").data
+def _init(robot: str, plant: dict, duration: float, gains: dict | None = None):
+    data = scenario_for(robot, engine="mujoco").data
     data["plant"].update(plant)
     data["simulation"]["duration"] = duration
     for section, values in (gains or {}).items():
         data[section] = {**data.get(section, {}), **values}
-    return build_scenario(parse_config(data, ".", source="init panda --engine mujoco"))
+    return build_scenario(parse_config(data, ".", source=f"init {robot} --engine mujoco"))
 
 
 def _slide(sim, force: float, speed: float) -> float:
@@ -57,15 +60,16 @@ def _slide(sim, force: float, speed: float) -> float:
 
 @pytest.mark.slow
 def test_mujocos_default_contact_lifts_a_sliding_tool_unless_frictionless():
-    sims = {mu: _panda({"contact": "rigid", "mu": mu, "disturbance": None}, 3.0) for mu in (0.0, 1.0)}
+    sims = {mu: _init("panda", {"contact": "rigid", "mu": mu, "disturbance": None}, 3.0) for mu in (0.0, 1.0)}
     assert _slide(sims[1.0], 13.0, 0.0) == 0.0  # at rest it holds the push
     assert _slide(sims[1.0], 13.0, 0.025) > 0.05
     assert _slide(sims[0.0], 13.0, 0.025) == 0.0
 
 
 @pytest.mark.slow
-def test_init_panda_on_the_frictionless_rigid_surface_with_the_named_gains():
-    sim = _panda({"contact": "rigid", "mu": 0.0}, 10.0, PANDA_RIGID)
+@pytest.mark.parametrize("robot, gains", [("panda", PANDA_RIGID), ("ur5", UR5_RIGID)])
+def test_init_scenarios_on_the_frictionless_rigid_surface_with_the_named_gains(robot, gains):
+    sim = _init(robot, {"contact": "rigid", "mu": 0.0}, 10.0, gains)
     result = sim.run()
     m = compute_metrics(result)
     F_d = float(np.max(np.abs(result.arrays["F_d"])))
