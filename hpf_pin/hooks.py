@@ -206,7 +206,7 @@ class Timer:
         self.wraps = [_Timed(sim.plant, "measure", self.t, "plant_us"), _Timed(sim.plant, "step", self.t, "plant_us"),
                       _Timed(sim.observer, "update", self.t, "observer_us"),
                       _Timed(sim.observer, "predict", self.t, "observer_us"),
-                      _Timed(sim, "model_terms", self.t, "model_us"),
+                      _Timed(sim.runtime, "model_terms", self.t, "model_us"),
                       _Timed(sim.controller, "step", self.t, "controller_us"),
                       _Timed(sim, "sense", self.t, "sensors_us"), _Timed(sim.sensors, "actuate", self.t, "sensors_us")]
 

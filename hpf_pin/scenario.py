@@ -28,13 +28,14 @@ from .observers import ObserverContext
 from .perturbation import perturb_urdf
 from .plants.build import build_plant
 from .robot import RobotModel
+from .runtime import ControllerRuntime
 from .schema import as_vector
 from .sensors.layer import SensorLayer
 from .simulation import References, RunOptions, Simulation
 from .text import plural
 from .trajectories import Constant, VectorTrajectory
 
-__all__ = ["build_scenario", "build_trajectory", "Models", "build_models"]
+__all__ = ["build_scenario", "build_runtime", "build_references", "build_trajectory", "Models", "build_models"]
 
 
 def build_trajectory(specs, size: int, field: str) -> VectorTrajectory:
@@ -143,8 +144,8 @@ def build_environment(cfg: ScenarioConfig, m: int) -> ContactEnvironment:
     return ContactEnvironment(K_e, ec.X_e, ec.unilateral, ec.force_directions)
 
 
-def build_scenario(cfg: ScenarioConfig) -> Simulation:
-    """The Simulation described by ``cfg``, ready to run."""
+def _arm(cfg: ScenarioConfig):
+    """(models, theta0 (n,), q0 (nq,), env) of a config, checked."""
     models = build_models(cfg)
     robot = models.actual
     n, m = robot.n, robot.m
@@ -157,12 +158,12 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
     q0 = robot.from_chart(theta0)  # the configuration (nq,)
     check_mass_matrix(robot, q0, "robot.name" if cfg.robot.name is not None else "robot.urdf")
     check_mass_matrix(models.nominal, q0, "nominal")
-    v0 = as_vector(0.0 if cfg.robot.v0 is None else cfg.robot.v0, n, "robot.v0")
-    env = build_environment(cfg, m)
-    pc = cfg.plant
-    disturbance = None if pc.disturbance is None else build_trajectory(pc.disturbance, n, "plant.disturbance")
-    plant = build_plant(cfg, robot, env, q0, v0, disturbance)  # plant.engine: native or mujoco
-    dt = float(cfg.simulation.dt)
+    return models, theta0, q0, build_environment(cfg, m)
+
+
+def build_references(cfg: ScenarioConfig, env: ContactEnvironment, theta0: np.ndarray) -> References:
+    """The task's force, position and posture references (``task``)."""
+    n, m = len(theta0), env.m
     tc = cfg.task
     posture = (VectorTrajectory([Constant(x) for x in theta0]) if tc.posture is None
                else build_trajectory(tc.posture, n, "task.posture"))
@@ -171,6 +172,33 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
                       posture=posture)
     if tc.smooth_start > 0:
         refs = refs.started_at_rest(float(tc.smooth_start))
+    return refs
+
+
+def build_runtime(cfg: ScenarioConfig) -> ControllerRuntime:
+    """The controller side of ``cfg`` (observer, controller, model terms, torque limit) without a plant."""
+    models, theta0, q0, env = _arm(cfg)
+    refs = build_references(cfg, env, theta0)
+    dt = float(cfg.simulation.dt)
+    cfg, _ = resolve_auto(cfg, models.nominal, models.kinematics, env, q0)
+    observer = build_observer(cfg.observer, ObserverContext(models.nominal, dt, q0, None))
+    controller = build_controller(cfg.controller, ControllerContext(models.nominal, env, dt))
+    rt = ControllerRuntime(observer, controller, models.nominal, models.kinematics, env.U_s, refs, dt,
+                           models.actual.effort_limit, cfg.simulation.clip_torque)
+    rt.config = cfg  # with every 'auto' gain resolved
+    return rt
+
+
+def build_scenario(cfg: ScenarioConfig) -> Simulation:
+    """The Simulation described by ``cfg``, ready to run."""
+    models, theta0, q0, env = _arm(cfg)
+    robot, n = models.actual, models.actual.n
+    v0 = as_vector(0.0 if cfg.robot.v0 is None else cfg.robot.v0, n, "robot.v0")
+    pc = cfg.plant
+    disturbance = None if pc.disturbance is None else build_trajectory(pc.disturbance, n, "plant.disturbance")
+    plant = build_plant(cfg, robot, env, q0, v0, disturbance)  # plant.engine: native or mujoco
+    dt = float(cfg.simulation.dt)
+    refs = build_references(cfg, env, theta0)
     cfg, gains = resolve_auto(cfg, models.nominal, models.kinematics, env, q0)
     observer = build_observer(cfg.observer, ObserverContext(models.nominal, dt, q0, plant.true_velocity))
     controller = build_controller(cfg.controller, ControllerContext(models.nominal, env, dt))
@@ -178,7 +206,7 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
     options = RunOptions(duration=float(sc.duration), settle_time=float(sc.settle_time),
                          max_velocity=float(sc.max_velocity), name=cfg.name, settle_from=sc.settle_from,
                          clip_torque=sc.clip_torque, singularity_threshold=float(sc.singularity_threshold))
-    sensors = SensorLayer.from_config(cfg.sensors, robot, m, env.s, dt)
+    sensors = SensorLayer.from_config(cfg.sensors, robot, env.m, env.s, dt)
     sim = Simulation(plant, observer, controller, models.nominal, models.kinematics, env, refs, dt, options, sensors)
     sim.config = cfg  # with every 'auto' gain resolved
     sim.auto_gains = gains  # the derivation (None without 'auto')

@@ -22,10 +22,10 @@ from .controllers import Controller, Reference
 from .environment import ContactEnvironment
 from .errors import DivergenceError, HpfPinWarning
 from .joint_limits import bounds, excursion_warning
-from .kernels.loop import contact_split
 from .observers import Observer
 from .plant import Plant
 from .robot import ModelTerms, RobotModel
+from .runtime import ControllerRuntime
 from .sensors.layer import SensorLayer
 from .trajectories import SmoothStart, VectorTrajectory
 
@@ -64,23 +64,6 @@ class References:
         (:class:`~hpf_pin.trajectories.SmoothStart`): every rate and acceleration is 0 at t = 0."""
         warp = lambda tr: VectorTrajectory([SmoothStart(c, T) for c in tr.components])  # noqa: E731
         return References(warp(self.force), warp(self.position), warp(self.posture))
-
-
-class ReferenceTable:
-    """References at the periods k dt, evaluated a chunk of periods at a time."""
-
-    CHUNK = 4096  # periods per evaluation
-
-    def __init__(self, refs: References, dt: float):
-        self.refs, self.dt = refs, dt
-        self.k0, self.k1, self.cols = 0, 0, []
-
-    def __call__(self, k: int) -> Reference:
-        if not self.k0 <= k < self.k1:
-            self.k0, self.k1 = k, k + self.CHUNK
-            self.cols = self.refs.table(np.arange(self.k0, self.k1) * self.dt)
-        i = k - self.k0
-        return Reference(*[a[i] for a in self.cols])
 
 
 @dataclass
@@ -184,42 +167,32 @@ class Simulation:
         self.max_velocity, self.settle_from = options.max_velocity, options.settle_from
         self.clip_torque, self.singularity_threshold = options.clip_torque, options.singularity_threshold
         self.effort_limit = plant.robot.effort_limit  # [N m]
-        self.with_dJ = bool(getattr(controller, "needs_jdot", True))  # dJ only for those that use it
-        self._ref = ReferenceTable(refs, dt)
-        self._U_s = np.ascontiguousarray(env.U_s)
+        self.runtime = ControllerRuntime(observer, controller, nominal, kinematics, env.U_s, refs, dt,
+                                         self.effort_limit, self.clip_torque)  # the controller side
+        self._U_s = self.runtime.U_s
 
-    def reset(self) -> None:
-        self._ref = ReferenceTable(self.refs, self.dt)
+    def reset(self, warnings: Optional[list] = None) -> None:
+        """Plant and runtime to their initial state (the runtime's torque limit reports into ``warnings``)."""
         self.plant.reset()
-        self.observer.reset()
-        self.controller.reset()
+        self.runtime.reset(0.0, warnings)
 
-    def model_terms(self, q: np.ndarray, v_hat: np.ndarray) -> ModelTerms:
-        """M0, C0, G0 of the nominal model and X, J, dJ of the controller's kinematics at (q, v^)."""
-        M, C, G = self.nominal.dynamics(q, v_hat)
-        X, J, dJ = self.kinematics.kinematics(q, v_hat, self.with_dJ)
-        return ModelTerms(M, C, G, X, J, dJ)
+    @staticmethod
+    def _period(k: int, s, q, v, F_e) -> Period:
+        return Period(k, s.t, q, v, F_e, s.q_hat, s.v_hat, s.terms, s.F, s.tau_e, s.ref, s.tau_cmd, s.tau)
 
     def control(self, k: int, t: float, q, F_e, q_hat, v_hat, ref: Reference, limit=None, v=None) -> Period:
-        """Model terms and the controller's torque at a measurement and an estimate."""
-        terms = self.model_terms(q, v_hat)
-        F, tau_e = contact_split(terms.J, F_e, self._U_s)  # U_s^T F_e [N], J^T F_e [N m]
-        tau_cmd = self.controller.step(t, q, v_hat, F, tau_e, terms, ref)
-        tau = tau_cmd if limit is None else limit(t, tau_cmd)
-        return Period(k, t, q, v, F_e, q_hat, v_hat, terms, F, tau_e, ref, tau_cmd, tau)
+        """Model terms and the controller's torque at a measurement and an estimate (no observer step)."""
+        return self._period(k, self.runtime.control(t, q, F_e, q_hat, v_hat, ref, limit), q, v, F_e)
 
     def period(self, k: int, limit=None) -> Period:
-        """One control period: the data flow of the loop."""
+        """One control period: the data flow of the loop (the runtime between the plant's measurement and step)."""
         if not self.sensors.ideal:
             return self.sensed_period(k, limit)
-        t = k * self.dt
         q, F_e = self.plant.measure()
         v = self.plant.v.copy()
-        q_hat, v_hat = self.observer.update(q)
-        p = self.control(k, t, q, F_e, q_hat, v_hat, self._ref(k), limit, v)
-        self.observer.predict(q, p.tau, p.tau_e, p.terms)
-        self.plant.step(p.tau, self.dt)
-        return p
+        s = self.runtime.advance(k, k * self.dt, q, F_e, limit)
+        self.plant.step(s.tau, self.dt)
+        return self._period(k, s, q, v, F_e)
 
     def sensed_period(self, k: int, limit=None) -> Period:
         """One control period through the sensor layer: the observer and the controller get the measured
@@ -233,21 +206,27 @@ class Simulation:
         q, F_e = plant.measure()
         v = plant.v.copy()
         theta, X, q_m, F_m = self.sense(k, q, F_e)
-        q_hat, v_hat = self.observer.update(q_m)
-        p = self.act(k, k * self.dt, q_m, F_m, q_hat, v_hat, theta, self._ref(k), limit, v)
-        return p._replace(q=q, F_e=F_e, q_m=q_m, F_m=F_m, X=X)
+        s = self.runtime.advance(k, k * self.dt, q_m, F_m, limit)  # predicts with the command, never the applied tau
+        tau = self.actuate(s.tau, s.terms.G, theta)
+        return self._period(k, s, q, v, F_e)._replace(tau=tau, q_m=q_m, F_m=F_m, X=X)
+
+    def actuate(self, tau_cmd: np.ndarray, G0: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """The actuator's torque [N m] for the command at the true joint values theta, applied to the plant for
+        one period."""
+        if self.sensors.adds_gravity:  # the arm's own gravity compensation, at its true q
+            tau = self.sensors.actuate(tau_cmd, theta, G0, self.plant.robot.gravity(self.plant.q))
+        else:
+            tau = self.sensors.actuate(tau_cmd, theta)
+        self.plant.step(tau, self.dt)
+        return tau
 
     def act(self, k: int, t: float, q_m, F_m, q_hat, v_hat, theta, ref: Reference, limit=None, v=None) -> Period:
         """The rest of a sensed period from the measurement (q_m, F_m) and the observer's estimate: the command,
         the actuator's torque at the true joint values theta (its ``tau``), the observer's prediction and the
         plant's step."""
         p = self.control(k, t, q_m, F_m, q_hat, v_hat, ref, limit, v)
-        if self.sensors.adds_gravity:  # the arm's own gravity compensation, at its true q
-            tau = self.sensors.actuate(p.tau, theta, p.terms.G, self.plant.robot.gravity(self.plant.q))
-        else:
-            tau = self.sensors.actuate(p.tau, theta)
+        tau = self.actuate(p.tau, p.terms.G, theta)
         self.observer.predict(q_m, p.tau, p.tau_e, p.terms)  # the command, never the applied tau
-        self.plant.step(tau, self.dt)
         return p._replace(tau=tau)
 
     def sense(self, k: int, q: np.ndarray, F_e: np.ndarray):
@@ -276,9 +255,9 @@ class Simulation:
 
         N = int(round((self.duration if duration is None else duration) / self.dt))
         check_run_size([(N, self.plant.robot.n, self.env.m, self.env.s)], "duration")  # before allocating the log
-        self.reset()
         rec = hk.Recorder(self, N, self.singularity_threshold)
-        limits = hk.TorqueLimits(self.effort_limit, self.clip_torque, rec.warnings)
+        self.reset(rec.warnings)
+        limits = self.runtime.limit  # the runtime's own torque limit, reporting into the run's warnings
         chain = [rec, hk.DivergenceGuard(self.plant, self.max_velocity, self.dt)]
         if on_step is not None:
             chain.append(lambda p: on_step(p.k, rec.log))

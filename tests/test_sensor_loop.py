@@ -48,7 +48,7 @@ def test_ideal_layer_is_todays_loop_bit_for_bit():
     for k in range(res.steps):  # the loop as it was before the layer
         q, F_e = ref.plant.measure()
         q_hat, v_hat = ref.observer.update(q)
-        p = ref.control(k, k * ref.dt, q, F_e, q_hat, v_hat, ref._ref(k))
+        p = ref.control(k, k * ref.dt, q, F_e, q_hat, v_hat, ref.runtime.reference(k))
         ref.observer.predict(q, p.tau, p.tau_e, p.terms)
         ref.plant.step(p.tau, ref.dt)
         taus.append(p.tau)

@@ -1,0 +1,203 @@
+"""The controller as a component: observer, model terms, controller and torque limit, one period at a time.
+
+    (t, q_m, F_m) --> observer.update --> model terms --> controller --> limit --> tau
+                                                                  `--> observer.predict
+
+:class:`ControllerRuntime` is what :class:`~hpf_pin.simulation.Simulation` runs between its plant's
+measurement and its plant's step, and what a robot's control callback runs between a read and a write:
+one code path is simulated, tested, tuned and deployed. ``step`` does no I/O and keeps memory flat;
+what it produced is in ``last`` and, with ``log_rows``, in a preallocated buffer read after the run.
+A command filter (the torque limit today) sits between the controller and the returned torque.
+"""
+
+from __future__ import annotations
+
+import gc
+from pathlib import Path
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from .controllers import Controller, Reference
+from .errors import DimensionError
+from .hooks import TorqueLimits
+from .kernels.loop import contact_split
+from .observers import Observer
+from .robot import ModelTerms, RobotModel
+
+__all__ = ["ControllerRuntime", "Step", "RuntimeLog", "ReferenceTable"]
+
+
+class ReferenceTable:
+    """References at the periods k dt, evaluated a chunk of periods at a time."""
+
+    CHUNK = 4096  # periods per evaluation
+
+    def __init__(self, refs, dt: float):
+        self.refs, self.dt = refs, dt
+        self.k0, self.k1, self.cols = 0, 0, []
+
+    def __call__(self, k: int) -> Reference:
+        if not self.k0 <= k < self.k1:
+            self.k0, self.k1 = k, k + self.CHUNK
+            self.cols = self.refs.table(np.arange(self.k0, self.k1) * self.dt)
+        i = k - self.k0
+        return Reference(*[a[i] for a in self.cols])
+
+
+class Step(NamedTuple):
+    """What one step produced (the estimates available for logging)."""
+
+    t: float  # [s]
+    q_m: np.ndarray  # the measured configuration (nq,) [rad or m]
+    F_m: np.ndarray  # the measured contact force (m,) [N]
+    q_hat: np.ndarray  # (nq,)
+    v_hat: np.ndarray  # [rad/s]
+    terms: ModelTerms  # at (q_m, v^)
+    F: np.ndarray  # controlled force U_s^T F_m (s,) [N]
+    tau_e: np.ndarray  # J^T F_m [N m]
+    ref: Reference
+    tau_cmd: np.ndarray  # the controller's command [N m]
+    tau: np.ndarray  # the command after the limit: what step returns [N m]
+
+
+class RuntimeLog:
+    """A preallocated ring buffer of the last ``rows`` steps (t, q_m, F_m, q_hat, v_hat, F, tau_cmd, tau)."""
+
+    def __init__(self, rows: int, nq: int, n: int, m: int, s: int):
+        shapes = {"t": (), "q_m": (nq,), "F_m": (m,), "q_hat": (nq,), "v_hat": (n,), "F": (s,),
+                  "tau_cmd": (n,), "tau": (n,)}
+        self.rows = int(rows)
+        self._a = {k: np.full((self.rows,) + sh, np.nan) for k, sh in shapes.items()}
+        self.count = 0  # steps recorded since start (beyond ``rows`` the oldest are overwritten)
+
+    def record(self, s: Step) -> None:
+        i = self.count % self.rows
+        a = self._a
+        a["t"][i] = s.t
+        a["q_m"][i] = s.q_m
+        a["F_m"][i] = s.F_m
+        a["q_hat"][i] = s.q_hat
+        a["v_hat"][i] = s.v_hat
+        a["F"][i] = s.F
+        a["tau_cmd"][i] = s.tau_cmd
+        a["tau"][i] = s.tau
+        self.count += 1
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The recorded rows, oldest first (copies)."""
+        k = min(self.count, self.rows)
+        start = self.count % self.rows if self.count > self.rows else 0
+        idx = (np.arange(k) + start) % max(self.rows, 1)
+        return {key: a[idx] for key, a in self._a.items()}
+
+
+class ControllerRuntime:
+    """Observer, nominal model terms, controller and torque limit of one config, stepped at period ``dt`` [s].
+
+    ``start(t, q_m, F_m)`` resets the observer (to its config's initial estimate) and the controller, opens the
+    reference clock at t and turns the garbage collector off; ``step(t, q_m, F_m) -> tau`` is one period;
+    ``stop()`` turns the collector back on. References are read at the period nearest t - t_start.
+    """
+
+    def __init__(self, observer: Observer, controller: Controller, nominal: RobotModel, kinematics: RobotModel,
+                 U_s: np.ndarray, refs, dt: float, effort_limit: np.ndarray, clip_torque: bool = False):
+        self.observer, self.controller, self.nominal, self.kinematics = observer, controller, nominal, kinematics
+        self.U_s = np.ascontiguousarray(U_s)
+        self.refs, self.dt = refs, float(dt)
+        self.effort_limit, self.clip_torque = np.asarray(effort_limit, dtype=float), bool(clip_torque)
+        self.with_dJ = bool(getattr(controller, "needs_jdot", True))  # dJ only for those that use it
+        self.warnings: list[str] = []
+        self.reset()
+        self.log: Optional[RuntimeLog] = None
+        self.last: Optional[Step] = None
+        self.running, self._gc = False, None
+
+    @classmethod
+    def from_config(cls, source, log_rows: int = 0) -> "ControllerRuntime":
+        """The runtime of a config file (path) or a validated :class:`~hpf_pin.config.ScenarioConfig`; with
+        ``log_rows`` > 0, ``start`` allocates a :class:`RuntimeLog` of that many rows."""
+        from .config import load_config
+        from .scenario import build_runtime
+
+        cfg = load_config(source) if isinstance(source, (str, Path)) else source
+        rt = build_runtime(cfg)
+        rt.log_rows = int(log_rows)
+        return rt
+
+    log_rows = 0
+
+    # ---------------------------------------------------------------- lifecycle
+    def reset(self, t0: float = 0.0, warnings: Optional[list] = None) -> None:
+        """Observer and controller to their initial state, the reference clock at t0 [s], a fresh torque limit
+        (reporting into ``warnings``, a new list by default)."""
+        self.t0 = float(t0)
+        self._ref = ReferenceTable(self.refs, self.dt)
+        self.observer.reset()
+        self.controller.reset()
+        self.warnings = [] if warnings is None else warnings
+        self.limit = TorqueLimits(self.effort_limit, self.clip_torque, self.warnings)
+
+    def start(self, t: float, q_m, F_m, gc_off: bool = True) -> None:
+        """Begin at time t [s] with the first measurement (q_m (nq,), F_m (m,) [N]), checked for shape."""
+        self._check(np.asarray(q_m, dtype=float), np.asarray(F_m, dtype=float))
+        self.reset(t)
+        nq, n = self.nominal.nq, self.nominal.n
+        self.log = RuntimeLog(self.log_rows, nq, n, self.U_s.shape[0], self.U_s.shape[1]) if self.log_rows else None
+        self.last = None
+        if gc_off and self._gc is None:
+            self._gc = gc.isenabled()
+            gc.collect()
+            gc.freeze()  # what exists now is never scanned again
+            gc.disable()
+        self.running = True
+
+    def step(self, t: float, q_m: np.ndarray, F_m: np.ndarray) -> np.ndarray:
+        """One period: the torque to apply [N m] (n,) from the measurement at t [s]; ``last`` holds the rest."""
+        k = int(round((t - self.t0) / self.dt))
+        s = self.advance(k, t, q_m, F_m, self.limit)
+        if self.log is not None:
+            self.log.record(s)
+        return s.tau
+
+    def stop(self) -> None:
+        """End the run: the garbage collector as it was before ``start``."""
+        self.running = False
+        if self._gc is not None:
+            gc.unfreeze()
+            if self._gc:
+                gc.enable()
+            self._gc = None
+
+    def _check(self, q_m: np.ndarray, F_m: np.ndarray) -> None:
+        nq, m = self.nominal.nq, self.U_s.shape[0]
+        for name, x, size in (("q_m", q_m, nq), ("F_m", F_m, m)):
+            if x.shape != (size,) or not np.isfinite(x).all():
+                raise DimensionError(f"{name}: expected {size} finite values, got {np.array2string(x, 60)}")
+
+    # ---------------------------------------------------------------- the period
+    def reference(self, k: int) -> Reference:
+        """The references at period k (time t0 + k dt)."""
+        return self._ref(k)
+
+    def advance(self, k: int, t: float, q_m, F_m, limit=None) -> Step:
+        """The period k at t [s]: the observer's update, the command (through ``limit``), its prediction."""
+        q_hat, v_hat = self.observer.update(q_m)
+        s = self.control(t, q_m, F_m, q_hat, v_hat, self._ref(k), limit)
+        self.observer.predict(q_m, s.tau, s.tau_e, s.terms)  # the (limited) command, never an applied tau
+        self.last = s
+        return s
+
+    def model_terms(self, q: np.ndarray, v_hat: np.ndarray) -> ModelTerms:
+        """M0, C0, G0 of the nominal model and X, J, dJ of the controller's kinematics at (q, v^)."""
+        M, C, G = self.nominal.dynamics(q, v_hat)
+        X, J, dJ = self.kinematics.kinematics(q, v_hat, self.with_dJ)
+        return ModelTerms(M, C, G, X, J, dJ)
+
+    def control(self, t: float, q, F_m, q_hat, v_hat, ref: Reference, limit=None) -> Step:
+        """Model terms and the controller's torque at a measurement and an estimate (no observer step)."""
+        terms = self.model_terms(q, v_hat)
+        F, tau_e = contact_split(terms.J, F_m, self.U_s)  # U_s^T F_m [N], J^T F_m [N m]
+        tau_cmd = self.controller.step(t, q, v_hat, F, tau_e, terms, ref)
+        tau = tau_cmd if limit is None else limit(t, tau_cmd)
+        return Step(t, q, F_m, q_hat, v_hat, terms, F, tau_e, ref, tau_cmd, tau)
