@@ -129,10 +129,11 @@ class ControllerRuntime:
 
     # ---------------------------------------------------------------- lifecycle
     def reset(self, t0: float = 0.0, warnings: Optional[list] = None) -> None:
-        """Observer and controller to their initial state, the reference clock at t0 [s], a fresh torque limit
-        (reporting into ``warnings``, a new list by default)."""
+        """Observer and controller to their initial state, the reference clock at t0 [s] (its first chunk of
+        periods evaluated), a fresh torque limit (reporting into ``warnings``, a new list by default)."""
         self.t0 = float(t0)
         self._ref = ReferenceTable(self.refs, self.dt)
+        self._ref(0)  # the first chunk now, not in the first step
         self.observer.reset()
         self.controller.reset()
         self.warnings = [] if warnings is None else warnings

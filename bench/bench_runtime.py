@@ -1,0 +1,87 @@
+"""Compute time [us] of ``ControllerRuntime.step`` over 100 000 calls, per arm and vendor sensor profile.
+
+Run: ``PYTHONPATH=$PWD python bench/bench_runtime.py [--json FILE] [--calls N]``.
+
+Each case first simulates its config through its sensor profile and keeps the measurements (t, q_m, F_m) up to
+``RECORD`` seconds (or until the closed loop diverges); a fresh runtime then replays them over and over, reset
+(outside the timing) at the start of each pass, until ``--calls`` steps are timed one by one with
+``time.perf_counter_ns``. The collector is off while it runs (``start``). One record per case: config, profile,
+p50_us, p99_us, p999_us, max_us, over_1ms (steps above 1 ms).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hpf_pin.config import load_config
+from hpf_pin.runtime import ControllerRuntime
+from hpf_pin.scenario import build_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+# (config, sensor profile): the paper's two-link arm has no vendor, so its readings are exact
+CASES = [("two_link_tuned", None), ("ur5_table", "ur_eseries"), ("panda_wall", "franka")]
+RECORD = 2.0  # [s] of measurements replayed
+
+
+def measurements(name: str, profile) -> tuple:
+    """(config, t, q_m, F_m) of a simulated run of the case, up to RECORD seconds or its divergence."""
+    over = {"simulation.duration": RECORD}
+    if profile is not None:
+        over["sensors.profile"] = profile
+    cfg = load_config(ROOT / "configs" / f"{name}.yaml", over)
+    res = build_scenario(cfg).run()
+    k = res.steps - 1 if res.diverged else res.steps  # the last row of a diverged run may be non-finite
+    return cfg, res["t"][:k], res["q_m"][:k], res["F_m"][:k]
+
+
+def time_steps(rt: ControllerRuntime, t, q_m, F_m, calls: int) -> np.ndarray:
+    """Per-call compute time [ns] of ``calls`` steps replaying the measurements."""
+    out = np.empty(calls, dtype=np.int64)
+    clock, n, i = time.perf_counter_ns, len(t), 0
+    rt.start(t[0], q_m[0], F_m[0])
+    try:
+        while i < calls:
+            rt.reset(t[0], rt.warnings)
+            for k in range(min(n, calls - i)):
+                c = clock()
+                rt.step(t[k], q_m[k], F_m[k])
+                out[i] = clock() - c
+                i += 1
+    finally:
+        rt.stop()
+    return out
+
+
+def record(name: str, profile, calls: int) -> dict:
+    cfg, t, q_m, F_m = measurements(name, profile)
+    rt = ControllerRuntime.from_config(cfg)
+    time_steps(rt, t, q_m, F_m, min(calls, 2000))  # warm-up: compiled kernels, caches
+    us = time_steps(rt, t, q_m, F_m, calls) / 1e3
+    p50, p99, p999 = np.percentile(us, [50, 99, 99.9])
+    return {"config": name, "profile": profile or "ideal", "dt": rt.dt, "replayed_steps": len(t), "calls": calls,
+            "p50_us": round(float(p50), 1), "p99_us": round(float(p99), 1), "p999_us": round(float(p999), 1),
+            "max_us": round(float(us.max()), 1), "over_1ms": int((us > 1000.0).sum())}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, help="write the records to this file")
+    ap.add_argument("--calls", type=int, default=100_000)
+    args = ap.parse_args()
+    rows = []
+    for name, profile in CASES:
+        r = record(name, profile, args.calls)
+        rows.append(r)
+        print(f"{r['config']:16s} {r['profile']:11s} p50 {r['p50_us']:7.1f}  p99 {r['p99_us']:7.1f}  "
+              f"p99.9 {r['p999_us']:7.1f}  max {r['max_us']:8.1f} us  over 1 ms: {r['over_1ms']}", flush=True)
+    if args.json is not None:
+        args.json.write_text(json.dumps(rows, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
