@@ -109,6 +109,7 @@ class ControllerRuntime:
         self.with_dJ = bool(getattr(controller, "needs_jdot", True))  # dJ only for those that use it
         self.warnings: list[str] = []
         self.reset()
+        self.log_rows = 0  # rows of the log ``start`` allocates (0: none)
         self.log: Optional[RuntimeLog] = None
         self.last: Optional[Step] = None
         self.running, self._gc = False, None
@@ -124,8 +125,6 @@ class ControllerRuntime:
         rt = build_runtime(cfg)
         rt.log_rows = int(log_rows)
         return rt
-
-    log_rows = 0
 
     # ---------------------------------------------------------------- lifecycle
     def reset(self, t0: float = 0.0, warnings: Optional[list] = None) -> None:
