@@ -6,7 +6,9 @@ Each case first simulates its config through its sensor profile and keeps the me
 ``RECORD`` seconds (or until the closed loop diverges); a fresh runtime then replays them over and over, reset
 (outside the timing) at the start of each pass, until ``--calls`` steps are timed one by one with
 ``time.perf_counter_ns``. The collector is off while it runs (``start``). One record per case: config, profile,
-p50_us, p99_us, p999_us, max_us, over_1ms (steps above 1 ms).
+p50_us, p99_us, p999_us, max_us, over_1ms (steps above 1 ms), and ref_chunk_us: the passes are shorter than
+the reference table's chunk (4096 periods), so the step that evaluates the next chunk, once every 4096 steps
+of a longer run, is timed apart (the evaluation alone).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from hpf_pin.config import load_config
-from hpf_pin.runtime import ControllerRuntime
+from hpf_pin.runtime import ControllerRuntime, ReferenceTable
 from hpf_pin.scenario import build_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -63,9 +65,13 @@ def record(name: str, profile, calls: int) -> dict:
     time_steps(rt, t, q_m, F_m, min(calls, 2000))  # warm-up: compiled kernels, caches
     us = time_steps(rt, t, q_m, F_m, calls) / 1e3
     p50, p99, p999 = np.percentile(us, [50, 99, 99.9])
+    c = time.perf_counter()
+    rt.refs.table(np.arange(ReferenceTable.CHUNK) * rt.dt)  # what the step that opens a new chunk adds
+    chunk_us = 1e6 * (time.perf_counter() - c)
     return {"config": name, "profile": profile or "ideal", "dt": rt.dt, "replayed_steps": len(t), "calls": calls,
             "p50_us": round(float(p50), 1), "p99_us": round(float(p99), 1), "p999_us": round(float(p999), 1),
-            "max_us": round(float(us.max()), 1), "over_1ms": int((us > 1000.0).sum())}
+            "max_us": round(float(us.max()), 1), "over_1ms": int((us > 1000.0).sum()),
+            "ref_chunk_us": round(chunk_us, 1)}
 
 
 def main() -> None:
@@ -78,7 +84,8 @@ def main() -> None:
         r = record(name, profile, args.calls)
         rows.append(r)
         print(f"{r['config']:16s} {r['profile']:11s} p50 {r['p50_us']:7.1f}  p99 {r['p99_us']:7.1f}  "
-              f"p99.9 {r['p999_us']:7.1f}  max {r['max_us']:8.1f} us  over 1 ms: {r['over_1ms']}", flush=True)
+              f"p99.9 {r['p999_us']:7.1f}  max {r['max_us']:8.1f} us  over 1 ms: {r['over_1ms']}  "
+              f"reference chunk {r['ref_chunk_us']:.0f} us", flush=True)
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=1) + "\n")
 

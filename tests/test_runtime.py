@@ -112,3 +112,19 @@ def test_memory_stays_flat_over_100k_steps():
         tracemalloc.stop()
         rt.stop()
     assert after - before < 32768, f"traced memory grew by {after - before} bytes over 10^5 steps"
+
+
+def test_bench_record_has_the_keys_and_ordered_percentiles(monkeypatch):
+    """bench/bench_runtime.py: one record with the bench's keys, over several replay passes."""
+    import importlib.util
+
+    path = CONFIGS.parent / "bench" / "bench_runtime.py"
+    spec = importlib.util.spec_from_file_location("bench_runtime", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    monkeypatch.setattr(bench, "RECORD", 0.1)
+    r = bench.record("two_link_tuned", None, 250)  # 100 recorded steps: three passes
+    assert {"config", "p50_us", "p99_us", "p999_us", "max_us", "over_1ms"} <= set(r)
+    assert r["config"] == "two_link_tuned" and r["replayed_steps"] == 100 and r["calls"] == 250
+    assert 0 < r["p50_us"] <= r["p99_us"] <= r["p999_us"] <= r["max_us"] and isinstance(r["over_1ms"], int)
+    assert gc.isenabled()
