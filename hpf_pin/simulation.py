@@ -2,6 +2,9 @@
 
     plant --q, F_e--> observer --q, v^--> controller --tau--> plant (held for dt)
 
+Observer, model terms and controller are the :class:`~hpf_pin.runtime.ControllerRuntime` (``runtime``): the
+code a robot's control loop runs, here between the plant's measurement and its step.
+
 Per period the nominal model is evaluated once at (q, v^), and the controller's
 kinematics (X, J, dJ) once. The loop passes configurations q (nq,) on the joint manifold;
 the log holds one value per DOF: ``q`` and ``q_hat`` in the chart (a continuous joint's
