@@ -47,6 +47,7 @@ __all__ = [
     "JointPositionSensor",
     "ForceSensorConfig",
     "ActuatorConfig",
+    "SafetyConfig",
 ]
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
@@ -441,6 +442,22 @@ class SensorsConfig(Strict):
                                  "shorter than the run")
 
 
+class SafetyConfig(Strict):
+    """The safety layer between the controller's command and the returned torque (docs/runtime.md); the
+    section turns it on (``enabled: false`` keeps it off). Hard triggers (velocity, force, workspace) stop the arm
+    in the gravity hold G0(q_m); the watchdog holds the previous command."""
+
+    enabled: Flag = True
+    torque_margin: Num = Field(0.05, ge=0, lt=1)  # saturation at (1 - margin) x the URDF effort limits
+    rate_limit: Optional[PerJointPositive] = None  # the command's own rate limit [N m/s]; none: unbounded
+    max_velocity: Optional[PerJointPositive] = None  # bound on |v^| [rad/s or m/s]; none: the URDF velocity limits
+    max_force: Optional[Num] = Field(None, gt=0)  # bound on |F_m| [N]; none: unbounded
+    workspace_low: Optional[Vec] = None  # the tool X's box, lower corner (one value per task axis) [m]
+    workspace_high: Optional[Vec] = None  # upper corner [m]
+    watchdog_timeout: Num = Field(0.01, gt=0)  # a step later than this after the previous holds [s]
+    ramp_time: Num = Field(0.5, ge=0)  # the command blended in from G0(q_m) over this [s]; 0: none
+
+
 def _folder_name(name: str) -> str:
     """A run name: a folder name that stays inside the output root."""
     if not isinstance(name, str) or not _RUN_NAME.match(name) or len(name) > 100:
@@ -464,6 +481,7 @@ class ScenarioConfig(Strict):
     simulation: SimulationConfig = SimulationConfig()
     auto_gains: AutoGainsConfig = AutoGainsConfig()
     sensors: Optional[SensorsConfig] = None  # none: exact measurements, the command applied as computed
+    safety: Optional[SafetyConfig] = None  # none: the torque limit of simulation.clip_torque alone
     base_dir: str = "."  # where relative paths resolve; set by load_config
 
     def check_sensors(self, source: str) -> None:

@@ -115,7 +115,7 @@ class TorqueLimits:
         self.limit, self.clip, self.warnings = limit, clip, warnings
         self.warned = False
 
-    def __call__(self, t: float, tau_cmd: np.ndarray) -> np.ndarray:
+    def __call__(self, t: float, tau_cmd: np.ndarray, *_) -> np.ndarray:
         lim = self.limit
         if not over_limit(tau_cmd, lim):
             return tau_cmd

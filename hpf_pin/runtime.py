@@ -7,7 +7,8 @@
 measurement and its plant's step, and what a robot's control callback runs between a read and a write:
 one code path is simulated, tested, tuned and deployed. ``step`` does no I/O and keeps memory flat;
 what it produced is in ``last`` and, with ``log_rows``, in a preallocated buffer read after the run.
-A command filter (the torque limit today) sits between the controller and the returned torque.
+One command filter sits between the controller and the returned torque: the torque limit, or the safety
+layer (:mod:`hpf_pin.safety`) when the config has one.
 """
 
 from __future__ import annotations
@@ -108,6 +109,7 @@ class ControllerRuntime:
         self.effort_limit, self.clip_torque = np.asarray(effort_limit, dtype=float), bool(clip_torque)
         self.with_dJ = bool(getattr(controller, "needs_jdot", True))  # dJ only for those that use it
         self.warnings: list[str] = []
+        self.safety = None  # a Safety: the filter of ``step`` in place of the torque limit
         self.reset()
         self.log_rows = 0  # rows of the log ``start`` allocates (0: none)
         self.log: Optional[RuntimeLog] = None
@@ -137,6 +139,8 @@ class ControllerRuntime:
         self.controller.reset()
         self.warnings = [] if warnings is None else warnings
         self.limit = TorqueLimits(self.effort_limit, self.clip_torque, self.warnings)
+        if self.safety is not None:
+            self.safety.reset(t0)
 
     def start(self, t: float, q_m, F_m, gc_off: bool = True) -> None:
         """Begin at time t [s] with the first measurement (q_m (nq,), F_m (m,) [N]), checked for shape."""
@@ -155,7 +159,7 @@ class ControllerRuntime:
     def step(self, t: float, q_m: np.ndarray, F_m: np.ndarray) -> np.ndarray:
         """One period: the torque to apply [N m] (n,) from the measurement at t [s]; ``last`` holds the rest."""
         k = int(round((t - self.t0) / self.dt))
-        s = self.advance(k, t, q_m, F_m, self.limit)
+        s = self.advance(k, t, q_m, F_m, self.limit if self.safety is None else self.safety)
         if self.log is not None:
             self.log.record(s)
         return s.tau
@@ -181,7 +185,8 @@ class ControllerRuntime:
         return self._ref(k)
 
     def advance(self, k: int, t: float, q_m, F_m, limit=None) -> Step:
-        """The period k at t [s]: the observer's update, the command (through ``limit``), its prediction."""
+        """The period k at t [s]: the observer's update, the command (through ``limit``, called as
+        ``limit(t, tau_cmd, v_hat, F_m, terms)``), its prediction."""
         q_hat, v_hat = self.observer.update(q_m)
         s = self.control(t, q_m, F_m, q_hat, v_hat, self._ref(k), limit)
         self.observer.predict(q_m, s.tau, s.tau_e, s.terms)  # the (limited) command, never an applied tau
@@ -199,5 +204,5 @@ class ControllerRuntime:
         terms = self.model_terms(q, v_hat)
         F, tau_e = contact_split(terms.J, F_m, self.U_s)  # U_s^T F_m [N], J^T F_m [N m]
         tau_cmd = self.controller.step(t, q, v_hat, F, tau_e, terms, ref)
-        tau = tau_cmd if limit is None else limit(t, tau_cmd)
+        tau = tau_cmd if limit is None else limit(t, tau_cmd, v_hat, F_m, terms)
         return Step(t, q, F_m, q_hat, v_hat, terms, F, tau_e, ref, tau_cmd, tau)

@@ -29,6 +29,7 @@ from .perturbation import perturb_urdf
 from .plants.build import build_plant
 from .robot import RobotModel
 from .runtime import ControllerRuntime
+from .safety import Safety
 from .schema import as_vector
 from .sensors.layer import SensorLayer
 from .simulation import References, RunOptions, Simulation
@@ -176,7 +177,8 @@ def build_references(cfg: ScenarioConfig, env: ContactEnvironment, theta0: np.nd
 
 
 def build_runtime(cfg: ScenarioConfig) -> ControllerRuntime:
-    """The controller side of ``cfg`` (observer, controller, model terms, torque limit) without a plant."""
+    """The controller side of ``cfg`` (observer, controller, model terms, torque limit or safety layer) without a
+    plant."""
     models, theta0, q0, env = _arm(cfg)
     refs = build_references(cfg, env, theta0)
     dt = float(cfg.simulation.dt)
@@ -185,6 +187,7 @@ def build_runtime(cfg: ScenarioConfig) -> ControllerRuntime:
     controller = build_controller(cfg.controller, ControllerContext(models.nominal, env, dt))
     rt = ControllerRuntime(observer, controller, models.nominal, models.kinematics, env.U_s, refs, dt,
                            models.actual.effort_limit, cfg.simulation.clip_torque)
+    rt.safety = Safety.from_config(cfg.safety, models.actual, env.m, dt)
     rt.config = cfg  # with every 'auto' gain resolved
     return rt
 
@@ -207,6 +210,7 @@ def build_scenario(cfg: ScenarioConfig) -> Simulation:
                          max_velocity=float(sc.max_velocity), name=cfg.name, settle_from=sc.settle_from,
                          clip_torque=sc.clip_torque, singularity_threshold=float(sc.singularity_threshold))
     sensors = SensorLayer.from_config(cfg.sensors, robot, env.m, env.s, dt)
+    Safety.from_config(cfg.safety, robot, env.m, dt)  # checked as the runtime would; a Simulation does not apply it
     sim = Simulation(plant, observer, controller, models.nominal, models.kinematics, env, refs, dt, options, sensors)
     sim.config = cfg  # with every 'auto' gain resolved
     sim.auto_gains = gains  # the derivation (None without 'auto')

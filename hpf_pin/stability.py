@@ -153,7 +153,7 @@ class _Loop:
         self.ref = self.refs(0.0)
         self.model = s.plant.robot.model
         self.with_dJ = bool(getattr(s.controller, "needs_jdot", True))
-        self.limit = ((lambda t, tau: np.clip(tau, -s.effort_limit, s.effort_limit)) if s.clip_torque else None)
+        self.limit = ((lambda t, tau, *_: np.clip(tau, -s.effort_limit, s.effort_limit)) if s.clip_torque else None)
         self.sensed = not s.sensors.ideal
         self.command = None  # the last period's command to the drive (after the clip) [N m]
         q, F_e = s.plant.measure()

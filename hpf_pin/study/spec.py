@@ -214,11 +214,12 @@ def _file_digest(path: str, mtime_ns: int, size: int) -> str:
 
 def run_id(cfg) -> str:
     """16 hex digits of the SHA-256 of a ScenarioConfig as validated (every default filled in, expressions
-    evaluated; its name, description, folder and sensor profile's name left out). ``auto`` gains are a
+    evaluated; its name, description, folder, sensor profile's name and safety section, which a simulated run does
+    not apply, left out). ``auto`` gains are a
     function of the rest. A URDF given by path counts by its content, not by the path: the same arm has the
     same id wherever the config is (moved, extended, an absolute path), and two URDFs at the same relative
     path do not."""
-    data = cfg.model_dump(mode="json", exclude={"name", "description", "base_dir"})
+    data = cfg.model_dump(mode="json", exclude={"name", "description", "base_dir", "safety"})  # safety: not in a run
     if data.get("sensors") is None:  # no sensors section: the id a config had before there was one
         data.pop("sensors", None)
     else:  # the numbers count, not the profile they came from

@@ -1,0 +1,153 @@
+"""The safety layer: the command filter between the controller's tau_cmd and the torque a runtime returns.
+
+Per step, in this order: a hard trigger (the velocity estimate, the measured force or the tool outside its
+box) stops the arm, and from then on the command is the gravity hold G0(q_m); the watchdog (time not
+advancing, or a step later than ``watchdog_timeout`` after the previous) holds the previous command; else
+the command is blended in from G0(q_m) over ``ramp_time``, saturated below the effort limits by
+``torque_margin`` and rate limited. Every trigger is an :class:`Event` in ``events`` (saturation and rate
+limiting at the onset of each episode).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = ["Safety", "Event"]
+
+
+class Event(NamedTuple):
+    """One trigger: when [s], which (``velocity``, ``force``, ``workspace``, ``watchdog``, ``saturation``,
+    ``rate``), what it did (``stop``, ``hold``, ``clip``) and a readable message."""
+
+    t: float
+    reason: str
+    action: str
+    message: str
+
+
+def _vector(value, size: int, field: str) -> np.ndarray:
+    a = np.asarray(value, dtype=float).reshape(-1)
+    if a.size == 1:
+        return np.full(size, float(a[0]))
+    if a.size != size:
+        raise ConfigError(f"safety.{field}: {a.size} values: expected one value, or {size}")
+    return a
+
+
+class Safety:
+    """The safety filter of one arm: ``effort_limit``, ``velocity_limit`` (n,), ``dt`` the control period [s].
+
+    ``max_velocity`` [rad/s] (None: the URDF velocity limits), ``max_force`` [N] on |F_m| (None: none),
+    ``workspace`` (low, high) of the tool X (m,) [m] (None: none), ``rate_limit`` [N m/s] (None: none),
+    ``watchdog_timeout`` [s], ``ramp_time`` [s], ``torque_margin`` (fraction of the effort limit kept free)."""
+
+    def __init__(self, effort_limit, velocity_limit, dt: float, torque_margin: float = 0.05,
+                 rate_limit=None, max_velocity=None, max_force: Optional[float] = None, workspace=None,
+                 watchdog_timeout: float = 0.01, ramp_time: float = 0.5):
+        n = len(effort_limit)
+        self.dt = float(dt)
+        self.tau_max = (1.0 - float(torque_margin)) * np.asarray(effort_limit, dtype=float)
+        self.rate = None if rate_limit is None else _vector(rate_limit, n, "rate_limit") * self.dt  # [N m] a period
+        vel = velocity_limit if max_velocity is None else max_velocity
+        self.v_max = _vector(vel, n, "max_velocity")
+        self.f_max = None if max_force is None else float(max_force)
+        self.box = None if workspace is None else (np.asarray(workspace[0], float), np.asarray(workspace[1], float))
+        if self.box is not None and not np.all(self.box[0] < self.box[1]):
+            raise ConfigError(f"safety.workspace_low, workspace_high: {self.box[0]} and {self.box[1]}: each low "
+                              "must be below its high")
+        if not watchdog_timeout > self.dt:
+            raise ConfigError(f"safety.watchdog_timeout: {watchdog_timeout:g} s: must be longer than the control "
+                              f"period ({self.dt:g} s)")
+        self.timeout, self.ramp_time = float(watchdog_timeout), float(ramp_time)
+        self.prev = np.zeros(n)  # the previous command [N m]
+        self._w = np.zeros(n)  # work buffer
+        self.events: list[Event] = []
+        self.reset(0.0)
+
+    @classmethod
+    def from_config(cls, sc, robot, m: int, dt: float) -> Optional["Safety"]:
+        """The layer of a ``safety:`` section (None when absent or ``enabled: false``); ``m`` task dimensions."""
+        if sc is None or not sc.enabled:
+            return None
+        box = None
+        if (sc.workspace_low is None) != (sc.workspace_high is None):
+            raise ConfigError("safety.workspace_low, workspace_high: give both (the tool's box [m]) or neither")
+        if sc.workspace_low is not None:
+            box = (_vector(sc.workspace_low, m, "workspace_low"), _vector(sc.workspace_high, m, "workspace_high"))
+        return cls(robot.effort_limit, robot.velocity_limit, dt, sc.torque_margin, sc.rate_limit, sc.max_velocity,
+                   sc.max_force, box, sc.watchdog_timeout, sc.ramp_time)
+
+    def reset(self, t0: float) -> None:
+        """A new run from t0 [s]: running, no previous command, the ramp from t0, the events cleared."""
+        self.t0, self.t_prev = float(t0), None
+        self.stopped, self.saturating, self.limiting = False, False, False
+        self.events.clear()
+
+    def _event(self, t: float, reason: str, action: str, message: str) -> None:
+        self.events.append(Event(float(t), reason, action, message))
+
+    def _hard(self, t: float, v_hat, F_m, X) -> bool:
+        """Check the stop triggers; True once stopped."""
+        if self.stopped:
+            return True
+        if not np.all(np.abs(v_hat) <= self.v_max):  # also NaN
+            j = int(np.argmax(np.abs(v_hat) - self.v_max))
+            self._event(t, "velocity", "stop", f"joint {j + 1} velocity estimate {v_hat[j]:.4g} rad/s, bound "
+                        f"{self.v_max[j]:g}")
+        elif self.f_max is not None and not np.linalg.norm(F_m) <= self.f_max:
+            self._event(t, "force", "stop", f"|F_m| = {np.linalg.norm(F_m):.4g} N, bound {self.f_max:g} N")
+        elif self.box is not None and not (np.all(X >= self.box[0]) and np.all(X <= self.box[1])):
+            self._event(t, "workspace", "stop", f"tool at {np.array2string(np.asarray(X), 60)} m, outside "
+                        f"{self.box[0]} .. {self.box[1]}")
+        else:
+            return False
+        self.stopped = True
+        return True
+
+    def __call__(self, t: float, tau_cmd: np.ndarray, v_hat, F_m, terms) -> np.ndarray:
+        """The torque to apply [N m] at t [s] for the controller's tau_cmd, at v^ [rad/s], F_m [N] and the
+        model terms (G0(q_m) [N m], the tool X [m])."""
+        w, prev, lim = self._w, self.prev, self.tau_max
+        t_prev, self.t_prev = self.t_prev, t
+        if self._hard(t, v_hat, F_m, terms.X):
+            np.clip(terms.G, -lim, lim, out=w)  # the gravity hold
+        elif t_prev is not None and not t - t_prev > 0:
+            self._event(t, "watchdog", "hold", f"no new measurement (t = {t:.6g} s after {t_prev:.6g} s)")
+            self.t_prev = t_prev
+            return prev.copy()
+        elif t_prev is not None and t - t_prev > self.timeout:
+            self._event(t, "watchdog", "hold", f"step {t - t_prev:.4g} s after the previous, bound {self.timeout:g} s")
+            return prev.copy()
+        else:
+            self._command(t, tau_cmd, terms.G, t_prev is None)
+        prev[:] = w
+        return w.copy()
+
+    def _command(self, t: float, tau_cmd, G, first: bool) -> None:
+        """Into the work buffer: the ramp from G0, the saturation, the rate limit (not on the first step)."""
+        w, prev, lim = self._w, self.prev, self.tau_max
+        a = 1.0 if self.ramp_time <= 0 else min(1.0, (t - self.t0) / self.ramp_time)
+        np.subtract(tau_cmd, G, out=w)
+        w *= a
+        w += G
+        over = not np.all(np.abs(w) <= lim)
+        if over and not self.saturating:
+            j = int(np.argmax(np.abs(w) - lim))
+            self._event(t, "saturation", "clip", f"joint {j + 1} command {w[j]:.4g} N m, bound {lim[j]:.4g} N m")
+        self.saturating = over
+        np.clip(w, -lim, lim, out=w)
+        if self.rate is None or first:
+            return
+        w -= prev
+        fast = not np.all(np.abs(w) <= self.rate)
+        if fast and not self.limiting:
+            j = int(np.argmax(np.abs(w) - self.rate))
+            self._event(t, "rate", "clip", f"joint {j + 1} change {w[j] / self.dt:.4g} N m/s, bound "
+                        f"{self.rate[j] / self.dt:.4g} N m/s")
+        self.limiting = fast
+        np.clip(w, -self.rate, self.rate, out=w)
+        w += prev
