@@ -14,6 +14,7 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
+from .arrays import as_vector
 from .errors import ConfigError
 
 __all__ = ["Safety", "Event"]
@@ -29,15 +30,6 @@ class Event(NamedTuple):
     message: str
 
 
-def _vector(value, size: int, field: str) -> np.ndarray:
-    a = np.asarray(value, dtype=float).reshape(-1)
-    if a.size == 1:
-        return np.full(size, float(a[0]))
-    if a.size != size:
-        raise ConfigError(f"safety.{field}: {a.size} values: expected one value, or {size}")
-    return a
-
-
 class Safety:
     """The safety filter of one arm: ``effort_limit``, ``velocity_limit`` (n,), ``dt`` the control period [s].
 
@@ -51,9 +43,10 @@ class Safety:
         n = len(effort_limit)
         self.dt = float(dt)
         self.tau_max = (1.0 - float(torque_margin)) * np.asarray(effort_limit, dtype=float)
-        self.rate = None if rate_limit is None else _vector(rate_limit, n, "rate_limit") * self.dt  # [N m] a period
+        rate = None if rate_limit is None else as_vector(rate_limit, n, "safety.rate_limit")
+        self.rate = None if rate is None else rate * self.dt  # [N m] a period
         vel = velocity_limit if max_velocity is None else max_velocity
-        self.v_max = _vector(vel, n, "max_velocity")
+        self.v_max = as_vector(vel, n, "safety.max_velocity")
         self.f_max = None if max_force is None else float(max_force)
         self.box = None if workspace is None else (np.asarray(workspace[0], float), np.asarray(workspace[1], float))
         if self.box is not None and not np.all(self.box[0] < self.box[1]):
@@ -77,7 +70,8 @@ class Safety:
         if (sc.workspace_low is None) != (sc.workspace_high is None):
             raise ConfigError("safety.workspace_low, workspace_high: give both (the tool's box [m]) or neither")
         if sc.workspace_low is not None:
-            box = (_vector(sc.workspace_low, m, "workspace_low"), _vector(sc.workspace_high, m, "workspace_high"))
+            box = (as_vector(sc.workspace_low, m, "safety.workspace_low"),
+                   as_vector(sc.workspace_high, m, "safety.workspace_high"))
         return cls(robot.effort_limit, robot.velocity_limit, dt, sc.torque_margin, sc.rate_limit, sc.max_velocity,
                    sc.max_force, box, sc.watchdog_timeout, sc.ramp_time)
 

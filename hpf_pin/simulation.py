@@ -223,15 +223,6 @@ class Simulation:
         self.plant.step(tau, self.dt)
         return tau
 
-    def act(self, k: int, t: float, q_m, F_m, q_hat, v_hat, theta, ref: Reference, limit=None, v=None) -> Period:
-        """The rest of a sensed period from the measurement (q_m, F_m) and the observer's estimate: the command,
-        the actuator's torque at the true joint values theta (its ``tau``), the observer's prediction and the
-        plant's step."""
-        p = self.control(k, t, q_m, F_m, q_hat, v_hat, ref, limit, v)
-        tau = self.actuate(p.tau, p.terms.G, theta)
-        self.observer.predict(q_m, p.tau, p.tau_e, p.terms)  # the command, never the applied tau
-        return p._replace(tau=tau)
-
     def sense(self, k: int, q: np.ndarray, F_e: np.ndarray):
         """(theta (n,) the true chart, X [m] true, q_m (nq,), F_m [N]) of the plant's measurement (q, F_e) at
         period k; the layer starts (is reset) at period 0 from the first true reading."""

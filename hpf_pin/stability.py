@@ -11,8 +11,8 @@ encoders, the force sensor and the actuator (each value waiting in them), the fo
 sensor's low-pass state, the actuator's lag state and its rate limiter's previous output
 (inert while the limiter is not saturated, as at an equilibrium), and the measurement
 (q_m, F_m) the observer has seen, held for the next period's controller. The period goes
-through the layer as a run's does (``Simulation.sense`` and ``Simulation.act``), with
-noise, drift and quantisation off (``SensorLayer.deterministic``); bias, saturation,
+through the layer as a run's does (``Simulation.sense``, ``ControllerRuntime.control``,
+``Simulation.actuate``), with noise, drift and quantisation off (``SensorLayer.deterministic``); bias, saturation,
 ripple, filters and delays stay. Without the section the map and its numbers are those of
 the plant, observer and controller alone. The map is linearised numerically
 by central differences in tangent coordinates (``pin.integrate`` / ``pin.difference``
@@ -259,9 +259,10 @@ class _Loop:
         plant, robot = s.plant, s.plant.robot
         q_hat, v_hat = s.observer.estimate(self.q_m)
         theta = plant.q.copy() if robot.nq == robot.n else robot.chart(plant.q)
-        p = s.act(0, 0.0, self.q_m, self.F_m, q_hat, v_hat, theta, self.ref, self.limit)
-        self.command = s.sensors.drive_command(p.tau_cmd if self.limit is None else self.limit(0.0, p.tau_cmd),
-                                               p.terms.G)
+        c = s.runtime.control(0.0, self.q_m, self.F_m, q_hat, v_hat, self.ref, self.limit)
+        s.actuate(c.tau, c.terms.G, theta)  # the plant steps under the actuator's torque
+        s.observer.predict(self.q_m, c.tau, c.tau_e, c.terms)  # the (limited) command, never the applied tau
+        self.command = s.sensors.drive_command(c.tau, c.terms.G)
         q1, F1 = plant.measure()
         _, _, self.q_m, self.F_m = s.sense(1, q1, F1)  # k > 0: the layer carries on from its state
         s.observer.update(self.q_m)
